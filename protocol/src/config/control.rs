@@ -1,0 +1,51 @@
+//! `[control]`: the action's limits and the resolved-rate controller that
+//! turns an action into joint velocity commands.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::InvalidValue;
+use super::validate::{in_range, positive, Validate};
+
+/// Action limits and controller gains.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlConfig {
+    /// |v_y| limit of the action: the tool point's speed along world y (m/s).
+    pub max_tool_speed_y_m_s: f64,
+    /// |ω| limit of the action: the end effector's angular speed about the
+    /// path plane's normal, world x (rad/s).
+    pub max_angular_speed_rad_s: f64,
+    /// Gain of the feedback that pulls the tool point back onto its reference
+    /// point on the path (1/s).
+    pub position_gain_per_s: f64,
+    /// Gain of the feedback that holds the end effector's orientation at its
+    /// reference (1/s).
+    pub orientation_gain_per_s: f64,
+    /// Largest damping λ of the damped least-squares inverse (m, rad mixed);
+    /// reached when the smallest singular value of the Jacobian is zero.
+    pub dls_max_damping: f64,
+    /// The smallest singular value below which damping starts.
+    pub dls_singular_threshold: f64,
+    /// Lowest reference angle of the end effector about world x, relative to the start (rad).
+    pub ee_angle_min_rad: f64,
+    /// Highest reference angle of the end effector about world x, relative to the start (rad).
+    pub ee_angle_max_rad: f64,
+    /// Largest distance the tool point's reference may run ahead of the tool
+    /// point itself (m): keeps the reference reachable when the arm is blocked.
+    pub max_reference_lead_m: f64,
+}
+
+impl Validate for ControlConfig {
+    fn validate(&self, p: &str) -> Result<(), InvalidValue> {
+        in_range(p, "max_tool_speed_y_m_s", self.max_tool_speed_y_m_s, 1e-3, 2.0)?;
+        in_range(p, "max_angular_speed_rad_s", self.max_angular_speed_rad_s, 1e-3, 10.0)?;
+        in_range(p, "position_gain_per_s", self.position_gain_per_s, 0.0, 1000.0)?;
+        in_range(p, "orientation_gain_per_s", self.orientation_gain_per_s, 0.0, 1000.0)?;
+        in_range(p, "dls_max_damping", self.dls_max_damping, 0.0, 1.0)?;
+        positive(p, "dls_singular_threshold", self.dls_singular_threshold)?;
+        in_range(p, "ee_angle_min_rad", self.ee_angle_min_rad, -std::f64::consts::TAU, 0.0)?;
+        in_range(p, "ee_angle_max_rad", self.ee_angle_max_rad, 0.0, std::f64::consts::TAU)?;
+        positive(p, "max_reference_lead_m", self.max_reference_lead_m)?;
+        Ok(())
+    }
+}

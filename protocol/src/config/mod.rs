@@ -1,0 +1,133 @@
+//! The configuration schema both sides read, and its one loader.
+//!
+//! A config file is TOML; `assets/config/report.toml` holds the report's
+//! settings and documents every key. Every key is required (no value is
+//! hidden in code), unknown keys are errors, and every value is range-checked
+//! by [`Config::load`], so a typo fails loudly and names the key.
+
+mod control;
+mod episode;
+mod error;
+mod observation;
+mod path;
+mod physics;
+mod ppo;
+mod reward;
+mod scene;
+mod transport;
+mod validate;
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use control::ControlConfig;
+pub use episode::EpisodeConfig;
+pub use error::{ConfigLoadError, InvalidValue};
+pub use observation::{ObservationConfig, ObservationPreset, ACTION_DIM, FULL_OBSERVATION_FIELDS, MAX_OBSERVATION_DIM};
+pub use path::PathConfig;
+pub use physics::{PhysicsConfig, MAX_PHYSICS_DT_S};
+pub use ppo::PpoConfig;
+pub use reward::RewardConfig;
+pub use scene::SceneConfig;
+pub use transport::TransportConfig;
+pub use validate::Validate;
+
+/// One whole configuration: the scene, the task, the controller, the learner
+/// and the transport between them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The world: desk, cuboid, robot placement, friction.
+    pub scene: SceneConfig,
+    /// The planned picking path.
+    pub path: PathConfig,
+    /// Time stepping.
+    pub physics: PhysicsConfig,
+    /// Action limits and the resolved-rate controller.
+    pub control: ControlConfig,
+    /// What the policy sees.
+    pub observation: ObservationConfig,
+    /// Rewards and the definitions behind them.
+    pub reward: RewardConfig,
+    /// Time limit and start perturbations.
+    pub episode: EpisodeConfig,
+    /// The PPO learner.
+    pub ppo: PpoConfig,
+    /// Messages between actors and learner.
+    pub transport: TransportConfig,
+}
+
+impl Config {
+    /// Reads, parses and validates the file at `path`; relative paths inside
+    /// it (such as `scene.robot_urdf`) are resolved against its folder.
+    pub fn load(path: &Path) -> Result<Self, ConfigLoadError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| ConfigLoadError::Read { path: path.to_owned(), source })?;
+        let mut config = Self::from_toml_str(&text, path)?;
+        let folder = path.parent().unwrap_or(Path::new("."));
+        config.scene.robot_urdf = resolve(folder, &config.scene.robot_urdf);
+        Ok(config)
+    }
+
+    /// Parses and validates TOML text; `origin` names it in errors.
+    /// Relative paths are left as written.
+    pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self, ConfigLoadError> {
+        let parse_error =
+            |key: String, message: String| ConfigLoadError::Parse { path: origin.to_owned(), key, message };
+        let deserializer =
+            toml::Deserializer::parse(text).map_err(|e| parse_error(".".into(), one_line(&e.to_string())))?;
+        let config: Config = serde_path_to_error::deserialize(deserializer).map_err(|e| {
+            let key = e.path().to_string();
+            parse_error(key, one_line(&e.into_inner().to_string()))
+        })?;
+        config.validate("").map_err(|error| ConfigLoadError::Invalid { path: origin.to_owned(), error })?;
+        Ok(config)
+    }
+
+    /// The physics time step (s).
+    pub fn dt_s(&self) -> f64 {
+        self.physics.dt_s()
+    }
+}
+
+impl Validate for Config {
+    fn validate(&self, _prefix: &str) -> Result<(), InvalidValue> {
+        self.scene.validate("scene")?;
+        self.path.validate("path")?;
+        self.physics.validate("physics")?;
+        self.control.validate("control")?;
+        self.observation.validate("observation")?;
+        self.reward.validate("reward")?;
+        self.episode.validate("episode")?;
+        self.ppo.validate("ppo")?;
+        self.transport.validate("transport")?;
+        // The report puts the cuboid's centre at the path's minimum: the tool
+        // point starts there.
+        let start_z = self.path.z_at(self.path.vertex_y_m());
+        let cuboid_centre_z = self.scene.desk_top_height_m + 0.5 * self.scene.cuboid_size_m[2];
+        if (start_z - cuboid_centre_z).abs() > 1e-3 {
+            return Err(InvalidValue::new(
+                "path.c_m",
+                self.path.c_m,
+                format!(
+                    "the path's minimum is at z = {start_z:.4} m but the standing cuboid's centre is at z = {cuboid_centre_z:.4} m \
+                     (desk top + half the cuboid's height); they must agree within 1 mm"
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn resolve(folder: &Path, p: &Path) -> PathBuf {
+    if p.is_absolute() {
+        p.to_owned()
+    } else {
+        folder.join(p)
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}

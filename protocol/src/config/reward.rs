@@ -1,0 +1,66 @@
+//! `[reward]`: the report's Table 1 and the precise definitions of its words.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::InvalidValue;
+use super::validate::{finite, in_range, positive, Validate};
+
+/// Rewards (the report's Table 1) and the thresholds that define
+/// "on the end effector", "falls", "horizontal" and "stable".
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardConfig {
+    /// Paid every step (the report: −1).
+    pub every_step: f64,
+    /// Paid once when the cuboid falls; the episode ends (the report: −20).
+    pub fall: f64,
+    /// While the cuboid is on the end effector but not horizontal:
+    /// (z − z0) · this, z the cuboid centre's height (the report: 100 per m).
+    pub height_gain_per_m: f64,
+    /// While the cuboid is on the end effector but not horizontal: plus this (the report: 20).
+    pub on_end_effector_bonus: f64,
+    /// Paid once when the cuboid lies horizontal and stable on the end
+    /// effector; the episode ends as a success (the report: 1000).
+    pub success: f64,
+    /// "On the end effector": touching it, off the desk or not, with its centre
+    /// at most this far from the tool point (m).
+    pub on_end_effector_max_distance_m: f64,
+    /// "Falls": the cuboid's centre drops below this height above the desk top (m)...
+    pub fall_min_height_above_desk_m: f64,
+    /// ... or gets farther than this from the tool point (m).
+    pub fall_max_distance_m: f64,
+    /// "Horizontal": the cuboid's long axis within this angle of the horizontal plane (deg).
+    pub horizontal_tolerance_deg: f64,
+    /// "Stable": the cuboid's speed relative to the end effector (at the
+    /// cuboid's centre) under this (m/s) ...
+    pub stable_max_relative_speed_m_s: f64,
+    /// ... and its angular speed relative to the end effector under this (rad/s) ...
+    pub stable_max_relative_angular_speed_rad_s: f64,
+    /// ... without a break for this long, while on the end effector, off the
+    /// desk and horizontal (s).
+    pub stable_hold_s: f64,
+}
+
+impl Validate for RewardConfig {
+    fn validate(&self, p: &str) -> Result<(), InvalidValue> {
+        finite(p, "every_step", &[self.every_step])?;
+        finite(p, "fall", &[self.fall])?;
+        finite(p, "height_gain_per_m", &[self.height_gain_per_m])?;
+        finite(p, "on_end_effector_bonus", &[self.on_end_effector_bonus])?;
+        finite(p, "success", &[self.success])?;
+        positive(p, "on_end_effector_max_distance_m", self.on_end_effector_max_distance_m)?;
+        in_range(p, "fall_min_height_above_desk_m", self.fall_min_height_above_desk_m, 0.0, 1.0)?;
+        if !(self.fall_max_distance_m > self.on_end_effector_max_distance_m) {
+            return Err(InvalidValue::new(
+                format!("{p}.fall_max_distance_m"),
+                self.fall_max_distance_m,
+                "must be greater than reward.on_end_effector_max_distance_m",
+            ));
+        }
+        in_range(p, "horizontal_tolerance_deg", self.horizontal_tolerance_deg, 0.0, 45.0)?;
+        positive(p, "stable_max_relative_speed_m_s", self.stable_max_relative_speed_m_s)?;
+        positive(p, "stable_max_relative_angular_speed_rad_s", self.stable_max_relative_angular_speed_rad_s)?;
+        in_range(p, "stable_hold_s", self.stable_hold_s, 0.0, 60.0)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,12 @@
+//! The contract between grasp's processes.
+//!
+//! Everything two processes must agree on lives here, once:
+//! - [`config`]: the configuration schema both the actor and the learner read,
+//!   with one loader that validates every key;
+//! - [`logging`]: the one tracing set-up every binary uses.
+//!
+//! The crate links neither physics nor libtorch.
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod logging;
