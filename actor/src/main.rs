@@ -1,1 +1,130 @@
-fn main() {}
+//! `actor`: runs episodes of the picking task.
+//!
+//! - `actor eval --config FILE --policy scripted|zero|random|WEIGHTS_FILE --episodes N --seed S [--trace FILE]`
+//!   prints one JSON object: episodes, successes, success_rate, mean_return, mean_length.
+//! - `actor bench --config FILE` prints the simulation's benchmark lines.
+//!
+//! Exit status: 0 on success, 2 on bad input (command line, config, files), 1 otherwise.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+
+use grasp_actor::env::Environment;
+use grasp_actor::eval::evaluate;
+use grasp_actor::policy::{Policy, RandomPolicy, ScriptedPolicy, ZeroPolicy};
+use grasp_actor::trace::TraceWriter;
+use grasp_protocol::config::Config;
+use grasp_protocol::logging::{self, LogArgs};
+
+#[derive(Parser)]
+#[command(name = "actor", version, about = "grasp's actor: rapier episodes of a UR-10 picking a cuboid")]
+struct Cli {
+    #[command(flatten)]
+    log: LogArgs,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Runs evaluation episodes and prints a JSON summary on standard output.
+    Eval {
+        /// The config file (e.g. assets/config/report.toml).
+        #[arg(long)]
+        config: PathBuf,
+        /// `scripted`, `zero`, `random`, or a weights file written by the learner.
+        #[arg(long)]
+        policy: String,
+        /// Number of episodes.
+        #[arg(long, default_value_t = 100)]
+        episodes: u32,
+        /// Seed of the run: episode i is seeded from (seed, i).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Writes one JSON line per control step to this file.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+    },
+    /// Prints the simulation's benchmark lines (physics_step_us, control_step_us, env_steps_per_s).
+    Bench {
+        /// The config file.
+        #[arg(long)]
+        config: PathBuf,
+        /// Seconds spent measuring each line.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+    },
+}
+
+/// Bad input: reported with exit status 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct BadInput(String);
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    logging::init(cli.log.log_format);
+    match run(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let bad_input = e.downcast_ref::<BadInput>().is_some();
+            eprintln!("actor: error: {e:#}");
+            ExitCode::from(if bad_input { 2 } else { 1 })
+        }
+    }
+}
+
+fn load_config(path: &std::path::Path) -> anyhow::Result<Config> {
+    Config::load(path).map_err(|e| BadInput(e.to_string()).into())
+}
+
+fn make_policy(name: &str, config: &Config) -> anyhow::Result<Box<dyn Policy>> {
+    Ok(match name {
+        "zero" => Box::new(ZeroPolicy),
+        "random" => {
+            Box::new(RandomPolicy::new(config.control.max_tool_speed_y_m_s, config.control.max_angular_speed_rad_s))
+        }
+        "scripted" => Box::new(ScriptedPolicy::new(&config.scripted, config.physics.control_period_s)),
+        path => {
+            return Err(BadInput(format!(
+                "{path}: not a policy name (scripted, zero, random) and weights files are not readable yet"
+            ))
+            .into())
+        }
+    })
+}
+
+fn run(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Eval { config, policy, episodes, seed, trace } => {
+            let config = load_config(&config)?;
+            let mut policy = make_policy(&policy, &config)?;
+            let mut env = Environment::new(&config).context("building the environment")?;
+            let mut writer = match &trace {
+                Some(path) => Some(
+                    TraceWriter::create(path)
+                        .map_err(|e| BadInput(format!("{}: cannot create the trace file: {e}", path.display())))?,
+                ),
+                None => None,
+            };
+            tracing::info!(episodes, seed, "evaluating");
+            let report = evaluate(&mut env, policy.as_mut(), episodes, seed, writer.as_mut())?;
+            if let Some(w) = writer {
+                w.finish()?;
+            }
+            println!("{}", serde_json::to_string(&report)?);
+            Ok(())
+        }
+        Command::Bench { config, seconds } => {
+            let config = load_config(&config)?;
+            let mut env = Environment::new(&config).context("building the environment")?;
+            for line in grasp_actor::bench::run(&mut env, seconds) {
+                println!("{}", serde_json::to_string(&line)?);
+            }
+            Ok(())
+        }
+    }
+}

@@ -33,6 +33,17 @@ pub struct ControlConfig {
     /// Largest distance the tool point's reference may run ahead of the tool
     /// point itself (m): keeps the reference reachable when the arm is blocked.
     pub max_reference_lead_m: f64,
+    /// Joint servo stiffness: how hard each joint's motor pulls toward its
+    /// reference angle (1/s², rapier's acceleration-based motor model). The
+    /// reference moves at the commanded joint speed. The torque stays within
+    /// the robot description's effort limit whatever the gains.
+    pub servo_stiffness_per_s2: f64,
+    /// Joint servo damping: how hard each motor pulls toward the commanded
+    /// joint speed (1/s).
+    pub servo_damping_per_s: f64,
+    /// Largest lag of a joint behind its servo reference (rad): the reference
+    /// is held within this of the joint, so a blocked arm does not wind up.
+    pub servo_max_lag_rad: f64,
 }
 
 impl Validate for ControlConfig {
@@ -46,6 +57,9 @@ impl Validate for ControlConfig {
         in_range(p, "ee_angle_min_rad", self.ee_angle_min_rad, -std::f64::consts::TAU, 0.0)?;
         in_range(p, "ee_angle_max_rad", self.ee_angle_max_rad, 0.0, std::f64::consts::TAU)?;
         positive(p, "max_reference_lead_m", self.max_reference_lead_m)?;
+        in_range(p, "servo_stiffness_per_s2", self.servo_stiffness_per_s2, 0.0, 1e9)?;
+        in_range(p, "servo_damping_per_s", self.servo_damping_per_s, 1e-3, 1e9)?;
+        in_range(p, "servo_max_lag_rad", self.servo_max_lag_rad, 1e-6, 1.0)?;
         Ok(())
     }
 }

@@ -14,6 +14,7 @@ mod physics;
 mod ppo;
 mod reward;
 mod scene;
+mod scripted;
 mod transport;
 mod validate;
 
@@ -30,6 +31,7 @@ pub use physics::{PhysicsConfig, MAX_PHYSICS_DT_S};
 pub use ppo::PpoConfig;
 pub use reward::RewardConfig;
 pub use scene::SceneConfig;
+pub use scripted::ScriptedConfig;
 pub use transport::TransportConfig;
 pub use validate::Validate;
 
@@ -52,6 +54,8 @@ pub struct Config {
     pub reward: RewardConfig,
     /// Time limit and start perturbations.
     pub episode: EpisodeConfig,
+    /// The hand-designed controller (`actor eval --policy scripted`).
+    pub scripted: ScriptedConfig,
     /// The PPO learner.
     pub ppo: PpoConfig,
     /// Messages between actors and learner.
@@ -100,6 +104,7 @@ impl Validate for Config {
         self.observation.validate("observation")?;
         self.reward.validate("reward")?;
         self.episode.validate("episode")?;
+        self.scripted.validate("scripted")?;
         self.ppo.validate("ppo")?;
         self.transport.validate("transport")?;
         // The report puts the cuboid's centre at the path's minimum: the tool

@@ -22,6 +22,8 @@ pub struct RewardConfig {
     /// Paid once when the cuboid lies horizontal and stable on the end
     /// effector; the episode ends as a success (the report: 1000).
     pub success: f64,
+    /// "Touching": two shapes have a contact point at most this far apart (m).
+    pub touching_distance_m: f64,
     /// "On the end effector": touching it, off the desk or not, with its centre
     /// at most this far from the tool point (m).
     pub on_end_effector_max_distance_m: f64,
@@ -48,6 +50,7 @@ impl Validate for RewardConfig {
         finite(p, "height_gain_per_m", &[self.height_gain_per_m])?;
         finite(p, "on_end_effector_bonus", &[self.on_end_effector_bonus])?;
         finite(p, "success", &[self.success])?;
+        in_range(p, "touching_distance_m", self.touching_distance_m, 0.0, 0.01)?;
         positive(p, "on_end_effector_max_distance_m", self.on_end_effector_max_distance_m)?;
         in_range(p, "fall_min_height_above_desk_m", self.fall_min_height_above_desk_m, 0.0, 1.0)?;
         if !(self.fall_max_distance_m > self.on_end_effector_max_distance_m) {

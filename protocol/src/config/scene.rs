@@ -37,6 +37,10 @@ pub struct SceneConfig {
     pub cuboid_friction: f64,
     /// Coulomb friction coefficient of the desk top.
     pub desk_friction: f64,
+    /// Joint angles (rad) the inverse kinematics starts from when it puts the
+    /// tool point at the path's start: picks the arm's configuration
+    /// (shoulder, elbow, wrist) among the solutions.
+    pub ik_seed_rad: [f64; 6],
 }
 
 impl Validate for SceneConfig {
@@ -57,6 +61,7 @@ impl Validate for SceneConfig {
         in_range(p, "end_effector_friction", self.end_effector_friction, 0.0, 2.0)?;
         in_range(p, "cuboid_friction", self.cuboid_friction, 0.0, 2.0)?;
         in_range(p, "desk_friction", self.desk_friction, 0.0, 2.0)?;
+        finite(p, "ik_seed_rad", &self.ik_seed_rad)?;
         Ok(())
     }
 }

@@ -1,0 +1,8 @@
+//! Turning an action (v_y, ω) into joint speed commands: the path, the
+//! reference the action moves along it, and resolved-rate control.
+
+mod path;
+mod resolved_rate;
+
+pub use path::{distance_to_path_m, ee_angle_about_x_rad};
+pub use resolved_rate::{Action, ResolvedRateController};

@@ -1,0 +1,44 @@
+//! The report's Table 1.
+//!
+//! | scenario                                   | reward              |
+//! |--------------------------------------------|---------------------|
+//! | every step                                 | −1                  |
+//! | cuboid falls (episode ends)                | −20                 |
+//! | cuboid stays on but not horizontal         | (z − z0)·100 + 20   |
+//! | cuboid horizontal and stable (success, end)| +1000               |
+//!
+//! The numbers are `[reward]` config values; the words are defined in [`super::task`].
+
+use grasp_protocol::config::RewardConfig;
+
+use super::task::CuboidStatus;
+
+/// What a step's outcome means for the episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Verdict {
+    /// The episode goes on.
+    Continue,
+    /// The cuboid fell: terminal, a failure.
+    Fell,
+    /// The cuboid lies horizontal and stable on the end effector: terminal, a success.
+    Success,
+}
+
+/// The reward of one control step and its verdict. `z0_m` is the cuboid
+/// centre's height at the start; `stable_for_s` how long the cuboid has been
+/// [held horizontal and still](CuboidStatus::held_horizontal_and_still) up to now.
+pub fn table1_reward(status: &CuboidStatus, z0_m: f64, stable_for_s: f64, reward: &RewardConfig) -> (f64, Verdict) {
+    let mut r = reward.every_step;
+    if status.fallen {
+        r += reward.fall;
+        return (r, Verdict::Fell);
+    }
+    if status.held_horizontal_and_still() && stable_for_s >= reward.stable_hold_s {
+        r += reward.success;
+        return (r, Verdict::Success);
+    }
+    if status.on_end_effector && !status.horizontal {
+        r += (status.centre_height_m - z0_m) * reward.height_gain_per_m + reward.on_end_effector_bonus;
+    }
+    (r, Verdict::Continue)
+}

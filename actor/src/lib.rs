@@ -1,0 +1,19 @@
+//! grasp's actor: rapier3d episodes of a UR-10 picking up a cuboid with a
+//! passive collar end effector.
+//!
+//! - [`robot`]: the robot description, forward kinematics, Jacobian, inverse kinematics;
+//! - [`scene`]: the rapier world (desk, cuboid, motor-driven multibody arm);
+//! - [`control`]: the path and the resolved-rate controller;
+//! - [`env`]: reset, step, observation, the reward (the report's Table 1);
+//! - [`policy`]: zero, random, scripted and learned policies;
+//! - [`eval`] and [`trace`]: evaluation runs and per-step traces.
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod control;
+pub mod env;
+pub mod eval;
+pub mod policy;
+pub mod robot;
+pub mod scene;
+pub mod trace;

@@ -1,0 +1,13 @@
+//! The robot: its description (read from the URDF in `assets/`), forward
+//! kinematics, the Jacobian and inverse kinematics, all in nalgebra f64.
+
+mod description;
+mod inverse_kinematics;
+mod kinematics;
+
+pub use description::{
+    DescriptionError, JointSpec, RobotDescription, BASE_LINK, END_EFFECTOR_LINK, FLANGE_LINK, NUM_JOINTS,
+    TOOL_POINT_LINK,
+};
+pub use inverse_kinematics::{solve_ik, IkError, IkSettings};
+pub use kinematics::{ArmPose, Kinematics};

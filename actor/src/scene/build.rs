@@ -1,0 +1,181 @@
+//! Building the world once, as a template that every reset clones.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+
+use grasp_protocol::config::Config;
+
+use crate::robot::{RobotDescription, NUM_JOINTS};
+
+/// Building the scene failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The robot description has no joint or link the scene needs.
+    #[error("{path}: {message}")]
+    Robot {
+        /// The URDF file.
+        path: std::path::PathBuf,
+        /// What is missing.
+        message: String,
+    },
+}
+
+/// Handles of everything an episode reads or drives.
+#[derive(Debug, Clone)]
+pub struct SceneHandles {
+    /// The desk top's collider.
+    pub desk: ColliderHandle,
+    /// The cuboid's body.
+    pub cuboid: RigidBodyHandle,
+    /// The cuboid's collider.
+    pub cuboid_collider: ColliderHandle,
+    /// The body of each moving link, joint order.
+    pub links: [RigidBodyHandle; NUM_JOINTS],
+    /// The multibody joint of each revolute joint.
+    pub joints: [MultibodyJointHandle; NUM_JOINTS],
+    /// The end effector's body.
+    pub end_effector: RigidBodyHandle,
+    /// The end effector's colliders (stem and collar walls).
+    pub end_effector_colliders: Vec<ColliderHandle>,
+}
+
+/// The world at rest with the arm at zero joint angles; cloned at every reset.
+#[derive(Clone)]
+pub struct SceneTemplate {
+    pub(super) bodies: RigidBodySet,
+    pub(super) colliders: ColliderSet,
+    pub(super) multibody_joints: MultibodyJointSet,
+    pub(super) handles: SceneHandles,
+    pub(super) integration_parameters: IntegrationParameters,
+    pub(super) gravity: Vector,
+    /// The robot base's pose in the world (f64).
+    pub base_pose: Isometry3<f64>,
+}
+
+impl SceneTemplate {
+    /// Builds the desk, the cuboid (standing at the path's vertex) and the
+    /// robot from `config` and `robot`.
+    pub fn build(config: &Config, robot: &RobotDescription) -> Result<Self, SceneError> {
+        let scene = &config.scene;
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut multibody_joints = MultibodyJointSet::new();
+
+        // The desk: a fixed slab whose top face is at desk_top_height_m.
+        let slab = 0.05;
+        let desk = colliders.insert(
+            ColliderBuilder::cuboid(
+                (0.5 * scene.desk_size_xy_m[0]) as Real,
+                (0.5 * scene.desk_size_xy_m[1]) as Real,
+                0.5 * slab as Real,
+            )
+            .translation(Vector::new(
+                scene.desk_centre_xy_m[0] as Real,
+                scene.desk_centre_xy_m[1] as Real,
+                (scene.desk_top_height_m - 0.5 * slab) as Real,
+            ))
+            .friction(scene.desk_friction as Real)
+            .friction_combine_rule(CoefficientCombineRule::Min),
+        );
+
+        // The cuboid, standing upright with its centre at the path's vertex.
+        let [sx, sy, sz] = scene.cuboid_size_m;
+        let cuboid = bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(
+                    config.path.plane_x_m as Real,
+                    config.path.vertex_y_m() as Real,
+                    (scene.desk_top_height_m + 0.5 * sz) as Real,
+                ))
+                .can_sleep(false),
+        );
+        let cuboid_collider = colliders.insert_with_parent(
+            ColliderBuilder::cuboid((0.5 * sx) as Real, (0.5 * sy) as Real, (0.5 * sz) as Real)
+                .mass(scene.cuboid_mass_kg as Real)
+                .friction(scene.cuboid_friction as Real)
+                .friction_combine_rule(CoefficientCombineRule::Min),
+            cuboid,
+            &mut bodies,
+        );
+
+        // The robot, its root fixed at the base pose.
+        let base_pose = Isometry3::from_parts(
+            Translation3::from(Vector3::from(scene.robot_base_position_m)),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), scene.robot_base_yaw_rad),
+        );
+        let options = UrdfLoaderOptions {
+            make_roots_fixed: true,
+            shift: base_pose.cast::<f32>().into(),
+            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+            collider_blueprint: ColliderBuilder::default()
+                .density(0.0)
+                .friction(scene.end_effector_friction as Real)
+                .friction_combine_rule(CoefficientCombineRule::Min),
+            ..UrdfLoaderOptions::default()
+        };
+        let urdf_robot = UrdfRobot::from_robot(&robot.urdf, options, std::path::Path::new("."));
+        let link_names: Vec<String> =
+            urdf_robot.links.iter().map(|l| robot.urdf.links[l.urdf_link_index].name.clone()).collect();
+        let joint_names: Vec<String> =
+            urdf_robot.joints.iter().map(|j| robot.urdf.joints[j.urdf_joint_index].name.clone()).collect();
+        let inserted = urdf_robot.insert_using_multibody_joints(
+            &mut bodies,
+            &mut colliders,
+            &mut multibody_joints,
+            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let missing = |what: String| SceneError::Robot { path: robot.path.clone(), message: what };
+        let link_index = |name: &str| {
+            link_names.iter().position(|n| n == name).ok_or_else(|| missing(format!("no link `{name}` in the physics")))
+        };
+        let mut links = Vec::new();
+        let mut joints = Vec::new();
+        for spec in &robot.joints {
+            links.push(inserted.links[link_index(&spec.child_link)?].body);
+            let j = joint_names
+                .iter()
+                .position(|n| *n == spec.name)
+                .and_then(|i| inserted.joints[i].joint)
+                .ok_or_else(|| missing(format!("joint `{}` is not a multibody joint", spec.name)))?;
+            joints.push(j);
+        }
+        let ee = &inserted.links[link_index(crate::robot::END_EFFECTOR_LINK)?];
+        let handles = SceneHandles {
+            desk,
+            cuboid,
+            cuboid_collider,
+            links: links.try_into().expect("six links"),
+            joints: joints.try_into().expect("six joints"),
+            end_effector: ee.body,
+            end_effector_colliders: ee.colliders.iter().map(|c| c.handle).collect(),
+        };
+
+        // Servo motors, bounded by the description's torque limits; the
+        // episode sets their references (Scene::drive_joints).
+        for (spec, handle) in robot.joints.iter().zip(handles.joints) {
+            let (mb, link_id) = multibody_joints.get_mut(handle).expect("inserted above");
+            let link = mb.link_mut(link_id).expect("inserted above");
+            link.joint
+                .data
+                .set_motor_model(JointAxis::AngX, MotorModel::AccelerationBased)
+                .set_motor_max_force(JointAxis::AngX, spec.max_torque_nm as Real);
+        }
+
+        let mut integration_parameters = IntegrationParameters::default();
+        integration_parameters.dt = config.dt_s() as Real;
+        integration_parameters.num_solver_iterations = config.physics.solver_iterations as usize;
+        // Recycled contact points drift inside a thin collar: see shared notes/task.md.
+        integration_parameters.contact_recycling = false;
+
+        Ok(Self {
+            bodies,
+            colliders,
+            multibody_joints,
+            handles,
+            integration_parameters,
+            gravity: Vector::new(0.0, 0.0, -(scene.gravity_m_s2 as Real)),
+            base_pose,
+        })
+    }
+}

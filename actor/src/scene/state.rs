@@ -1,0 +1,190 @@
+//! The live world of one episode: reading state and driving the motors.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use rapier3d::prelude::*;
+
+use super::build::{SceneHandles, SceneTemplate};
+use super::contacts::ContactFlags;
+use crate::robot::NUM_JOINTS;
+
+/// Pose and velocity of one body in the world frame, in f64.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyState {
+    /// Pose of the body frame (m, unit quaternion).
+    pub pose: Isometry3<f64>,
+    /// Linear velocity of the body's centre of mass (m/s).
+    pub linear_velocity_m_s: Vector3<f64>,
+    /// Angular velocity (rad/s).
+    pub angular_velocity_rad_s: Vector3<f64>,
+    /// Centre of mass in the world (m).
+    pub centre_of_mass: Point3<f64>,
+}
+
+impl BodyState {
+    /// Velocity of the material point at `point` moving with this body (m/s).
+    pub fn velocity_at(&self, point: &Point3<f64>) -> Vector3<f64> {
+        self.linear_velocity_m_s + self.angular_velocity_rad_s.cross(&(point - self.centre_of_mass))
+    }
+}
+
+/// Gains of the joint servos (rapier's acceleration-based motor model:
+/// the motor acts as a spring-damper toward the reference angle and speed,
+/// scaled by the joint's effective inertia).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoGains {
+    /// Pull toward the reference angle (1/s²).
+    pub stiffness_per_s2: f64,
+    /// Pull toward the reference speed (1/s).
+    pub damping_per_s: f64,
+}
+
+/// One episode's physics world.
+pub struct Scene {
+    /// Every rapier set, the pipeline and its parameters.
+    pub world: PhysicsWorld,
+    /// Handles of the desk, cuboid, links and joints.
+    pub handles: SceneHandles,
+    /// The robot base's pose in the world.
+    pub base_pose: Isometry3<f64>,
+}
+
+impl Scene {
+    /// A fresh world, equal to `template` (fresh broad phase, narrow phase
+    /// and islands, so nothing from an earlier episode carries over).
+    pub fn from_template(template: &SceneTemplate) -> Self {
+        let world = PhysicsWorld {
+            gravity: template.gravity,
+            integration_parameters: template.integration_parameters,
+            bodies: template.bodies.clone(),
+            colliders: template.colliders.clone(),
+            multibody_joints: template.multibody_joints.clone(),
+            ..PhysicsWorld::default()
+        };
+        Self { world, handles: template.handles.clone(), base_pose: template.base_pose }
+    }
+
+    /// The six joint angles (rad).
+    pub fn joint_angles(&self) -> [f64; NUM_JOINTS] {
+        std::array::from_fn(|i| {
+            let (mb, id) = self.world.multibody_joints.get(self.handles.joints[i]).expect("joint exists");
+            f64::from(mb.link(id).expect("link exists").joint().coords()[3])
+        })
+    }
+
+    /// The six joint speeds (rad/s).
+    pub fn joint_velocities(&self) -> [f64; NUM_JOINTS] {
+        std::array::from_fn(|i| {
+            let (mb, id) = self.world.multibody_joints.get(self.handles.joints[i]).expect("joint exists");
+            f64::from(mb.joint_velocity(mb.link(id).expect("link exists"))[0])
+        })
+    }
+
+    /// Moves the joints to `q_rad` at rest, updating every link's pose.
+    /// Only for resets: during an episode the motors move the links.
+    pub fn set_joint_angles(&mut self, q_rad: &[f64; NUM_JOINTS]) {
+        let current = self.joint_angles();
+        let (mb, _) = self.world.multibody_joints.get_mut(self.handles.joints[0]).expect("joint exists");
+        let mut displacement = vec![0.0 as Real; mb.ndofs()];
+        for i in 0..NUM_JOINTS {
+            let (mb, id) = self.world.multibody_joints.get(self.handles.joints[i]).expect("joint exists");
+            let dof = mb.link(id).expect("link exists").assembly_id();
+            displacement[dof] = (q_rad[i] - current[i]) as Real;
+        }
+        let (mb, _) = self.world.multibody_joints.get_mut(self.handles.joints[0]).expect("joint exists");
+        mb.apply_displacements(&displacement);
+        mb.generalized_velocity_mut().fill(0.0);
+        mb.forward_kinematics(&self.world.bodies, true);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+    }
+
+    /// Drives each joint's motor, a servo, toward the angle `q_ref_rad`
+    /// moving at `qd_rad_s`, with the gains of `servo`. The torque each motor
+    /// applies is bounded by the robot description's effort limit.
+    pub fn drive_joints(&mut self, q_ref_rad: &[f64; NUM_JOINTS], qd_rad_s: &[f64; NUM_JOINTS], servo: &ServoGains) {
+        for i in 0..NUM_JOINTS {
+            let (mb, id) = self.world.multibody_joints.get_mut(self.handles.joints[i]).expect("joint exists");
+            let link = mb.link_mut(id).expect("link exists");
+            link.joint.data.set_motor(
+                JointAxis::AngX,
+                q_ref_rad[i] as Real,
+                qd_rad_s[i] as Real,
+                servo.stiffness_per_s2 as Real,
+                servo.damping_per_s as Real,
+            );
+        }
+    }
+
+    /// The largest torque each joint's motor may apply (N·m), as rapier has it.
+    pub fn motor_torque_limits_nm(&self) -> [f64; NUM_JOINTS] {
+        std::array::from_fn(|i| {
+            let (mb, id) = self.world.multibody_joints.get(self.handles.joints[i]).expect("joint exists");
+            let data = &mb.link(id).expect("link exists").joint().data;
+            f64::from(data.motor(JointAxis::AngX).map_or(0.0, |m| m.max_force))
+        })
+    }
+
+    /// Puts the cuboid at `pose`, at rest.
+    pub fn place_cuboid(&mut self, pose: &Isometry3<f64>) {
+        let rb = &mut self.world.bodies[self.handles.cuboid];
+        rb.set_position(pose.cast::<f32>().into(), true);
+        rb.set_linvel(Vector::ZERO, true);
+        rb.set_angvel(AngVector::ZERO, true);
+    }
+
+    /// One physics step.
+    pub fn step(&mut self) {
+        self.world.step();
+    }
+
+    /// Whether rapier disabled a body or collider in the last step because
+    /// its state went non-finite.
+    pub fn quarantined(&self) -> bool {
+        !self.world.quarantine().is_empty()
+    }
+
+    /// State of `handle`'s body.
+    pub fn body_state(&self, handle: RigidBodyHandle) -> BodyState {
+        let rb = &self.world.bodies[handle];
+        let pose: nalgebra::Isometry3<f32> = (*rb.position()).into();
+        let v = rb.linvel();
+        let w = rb.angvel();
+        let c = rb.center_of_mass();
+        BodyState {
+            pose: pose.cast::<f64>(),
+            linear_velocity_m_s: Vector3::new(v.x, v.y, v.z).cast::<f64>(),
+            angular_velocity_rad_s: Vector3::new(w.x, w.y, w.z).cast::<f64>(),
+            centre_of_mass: Point3::new(c.x, c.y, c.z).cast::<f64>(),
+        }
+    }
+
+    /// The cuboid's state.
+    pub fn cuboid(&self) -> BodyState {
+        self.body_state(self.handles.cuboid)
+    }
+
+    /// The end effector's state.
+    pub fn end_effector(&self) -> BodyState {
+        self.body_state(self.handles.end_effector)
+    }
+
+    /// The flange's (wrist-3 link's) state.
+    pub fn flange(&self) -> BodyState {
+        self.body_state(self.handles.links[NUM_JOINTS - 1])
+    }
+
+    /// Which contacts the cuboid has now; see [`ContactFlags::read`].
+    pub fn contacts(&self, touching_distance_m: f64) -> ContactFlags {
+        ContactFlags::read(&self.world.narrow_phase, &self.handles, touching_distance_m)
+    }
+
+    /// Whether every body's pose and velocity is finite.
+    pub fn all_finite(&self) -> bool {
+        self.world.bodies.iter().all(|(_, rb)| {
+            let p = rb.translation();
+            let q = rb.rotation();
+            let v = rb.linvel();
+            let w = rb.angvel();
+            [p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z].iter().all(|x| x.is_finite())
+        })
+    }
+}
