@@ -1,0 +1,118 @@
+//! Every case of the report's Table 1, and the definitions behind its words,
+//! on constructed states.
+
+mod common;
+
+use grasp_actor::env::{assess, table1_reward, CuboidStatus, Verdict};
+use grasp_actor::scene::{BodyState, ContactFlags};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+fn status() -> CuboidStatus {
+    CuboidStatus {
+        on_end_effector: false,
+        fallen: false,
+        horizontal: false,
+        still_relative_to_end_effector: false,
+        touching_desk: true,
+        centre_height_m: 1.0,
+        tilt_from_horizontal_deg: 90.0,
+        distance_to_tool_point_m: 0.0,
+    }
+}
+
+#[test]
+fn every_step_costs_one() {
+    let reward = common::report_config().reward;
+    let (r, v) = table1_reward(&status(), 1.0, 0.0, &reward);
+    assert_eq!((r, v), (-1.0, Verdict::Continue));
+}
+
+#[test]
+fn on_the_end_effector_but_not_horizontal_pays_height_gain_plus_twenty() {
+    let reward = common::report_config().reward;
+    let s = CuboidStatus { on_end_effector: true, centre_height_m: 1.05, tilt_from_horizontal_deg: 40.0, ..status() };
+    let (r, v) = table1_reward(&s, 1.0, 0.0, &reward);
+    assert!((r - (-1.0 + 0.05 * 100.0 + 20.0)).abs() < 1e-9, "reward {r}");
+    assert_eq!(v, Verdict::Continue);
+    // Below the start height the gain is negative.
+    let s = CuboidStatus { centre_height_m: 0.98, ..s };
+    let (r, _) = table1_reward(&s, 1.0, 0.0, &reward);
+    assert!((r - (-1.0 - 2.0 + 20.0)).abs() < 1e-9, "reward {r}");
+}
+
+#[test]
+fn a_fall_costs_twenty_and_ends_the_episode() {
+    let reward = common::report_config().reward;
+    let s = CuboidStatus { fallen: true, on_end_effector: true, ..status() };
+    assert_eq!(table1_reward(&s, 1.0, 0.0, &reward), (-21.0, Verdict::Fell));
+}
+
+#[test]
+fn horizontal_and_stable_for_the_hold_time_pays_a_thousand_and_succeeds() {
+    let reward = common::report_config().reward;
+    let held = CuboidStatus {
+        on_end_effector: true,
+        horizontal: true,
+        still_relative_to_end_effector: true,
+        touching_desk: false,
+        tilt_from_horizontal_deg: 2.0,
+        ..status()
+    };
+    assert_eq!(table1_reward(&held, 1.0, reward.stable_hold_s, &reward), (999.0, Verdict::Success));
+    // Not yet held long enough: only the step cost (it is horizontal, so no shaping).
+    assert_eq!(table1_reward(&held, 1.0, reward.stable_hold_s - 0.05, &reward), (-1.0, Verdict::Continue));
+    // Horizontal and still but resting on the desk is not a pick.
+    let on_desk = CuboidStatus { touching_desk: true, ..held };
+    assert_eq!(table1_reward(&on_desk, 1.0, 10.0, &reward).1, Verdict::Continue);
+}
+
+fn body(position: [f64; 3], rotation: UnitQuaternion<f64>, v: [f64; 3]) -> BodyState {
+    BodyState {
+        pose: Isometry3::from_parts(Translation3::new(position[0], position[1], position[2]), rotation),
+        linear_velocity_m_s: Vector3::from(v),
+        angular_velocity_rad_s: Vector3::zeros(),
+        centre_of_mass: Point3::new(position[0], position[1], position[2]),
+    }
+}
+
+#[test]
+fn the_definitions_apply_their_thresholds() {
+    let reward = common::report_config().reward;
+    let desk = 0.8;
+    let tool = Point3::new(0.7, 0.3, 1.05);
+    let ee = body([0.7, 0.3, 1.05], UnitQuaternion::identity(), [0.0; 3]);
+    let lying = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+    let touching = ContactFlags { cuboid_end_effector: true, cuboid_desk: false, cuboid_arm: false };
+
+    // Held in the collar, lying 2 degrees off horizontal, still.
+    let tilt2 = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), (90.0f64 - 2.0).to_radians());
+    let s = assess(&body([0.7, 0.35, 1.05], tilt2, [0.0; 3]), &ee, &tool, touching, desk, &reward);
+    assert!(s.on_end_effector && s.horizontal && s.still_relative_to_end_effector && !s.fallen);
+    assert!((s.tilt_from_horizontal_deg - 2.0).abs() < 1e-9);
+
+    // 11 degrees is not horizontal with a 10 degree tolerance.
+    let tilt11 = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), (90.0f64 - 11.0).to_radians());
+    assert!(!assess(&body([0.7, 0.35, 1.05], tilt11, [0.0; 3]), &ee, &tool, touching, desk, &reward).horizontal);
+
+    // Sliding relative to the end effector is not still.
+    let sliding = body([0.7, 0.35, 1.05], lying, [0.0, 0.05, 0.0]);
+    assert!(!assess(&sliding, &ee, &tool, touching, desk, &reward).still_relative_to_end_effector);
+    // Moving with the end effector is still.
+    let ee_moving = body([0.7, 0.3, 1.05], UnitQuaternion::identity(), [0.0, 0.05, 0.0]);
+    assert!(assess(&sliding, &ee_moving, &tool, touching, desk, &reward).still_relative_to_end_effector);
+
+    // Touching but too far from the tool point is not on the end effector.
+    let far = body([0.7, 0.3 + reward.on_end_effector_max_distance_m + 0.01, 1.05], lying, [0.0; 3]);
+    assert!(!assess(&far, &ee, &tool, touching, desk, &reward).on_end_effector);
+
+    // Falls: low over the desk, or far from the tool point.
+    let low = body([0.7, 0.3, desk + reward.fall_min_height_above_desk_m - 0.01], lying, [0.0; 3]);
+    assert!(assess(&low, &ee, &tool, ContactFlags::default(), desk, &reward).fallen);
+    let away = body([0.7, 0.3 + reward.fall_max_distance_m + 0.01, 1.05], lying, [0.0; 3]);
+    assert!(assess(&away, &ee, &tool, ContactFlags::default(), desk, &reward).fallen);
+    // Standing on the desk at the start is not a fall.
+    let standing = body([0.7, 0.3, 1.0], UnitQuaternion::identity(), [0.0; 3]);
+    let desk_only = ContactFlags { cuboid_desk: true, ..ContactFlags::default() };
+    let s = assess(&standing, &ee, &Point3::new(0.7, 0.3, 1.0), desk_only, desk, &reward);
+    assert!(!s.fallen && !s.on_end_effector && !s.horizontal);
+}

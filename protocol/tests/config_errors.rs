@@ -1,0 +1,94 @@
+//! The config loader names what is wrong: unknown keys, wrong types,
+//! out-of-range values, missing keys and missing files.
+
+use std::path::{Path, PathBuf};
+
+use grasp_protocol::config::{Config, ConfigLoadError};
+
+fn report_text() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/report.toml")).unwrap()
+}
+
+fn load_variant(dir: &Path, text: &str) -> Result<Config, ConfigLoadError> {
+    let path: PathBuf = dir.join("variant.toml");
+    std::fs::write(&path, text).unwrap();
+    Config::load(&path)
+}
+
+#[test]
+fn the_report_preset_loads_and_resolves_the_robot_description() {
+    let config = Config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/report.toml")).unwrap();
+    assert!(config.scene.robot_urdf.is_absolute() || config.scene.robot_urdf.exists());
+    assert!(config.scene.robot_urdf.exists(), "{}", config.scene.robot_urdf.display());
+    assert_eq!(config.physics.dt_s(), 0.05 / 12.0);
+}
+
+#[test]
+fn an_unknown_key_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replace("solver_iterations = 4", "solver_iterations = 4\nsolver_iteratoins = 4");
+    let err = load_variant(dir.path(), &text).unwrap_err();
+    let message = err.to_string();
+    assert!(matches!(err, ConfigLoadError::Parse { .. }), "{message}");
+    assert!(message.contains("physics") && message.contains("solver_iteratoins"), "{message}");
+    assert!(message.contains("variant.toml"), "{message}");
+}
+
+#[test]
+fn a_wrong_type_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replace("cuboid_mass_kg = 0.5", "cuboid_mass_kg = \"heavy\"");
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(message.contains("scene.cuboid_mass_kg"), "{message}");
+}
+
+#[test]
+fn an_out_of_range_value_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replace("horizontal_tolerance_deg = 10.0", "horizontal_tolerance_deg = 80.0");
+    let err = load_variant(dir.path(), &text).unwrap_err();
+    let message = err.to_string();
+    assert!(matches!(err, ConfigLoadError::Invalid { .. }), "{message}");
+    assert!(message.contains("reward.horizontal_tolerance_deg") && message.contains("80"), "{message}");
+}
+
+#[test]
+fn a_physics_step_above_1_240_s_is_refused_with_the_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replace("substeps_per_control_step = 12", "substeps_per_control_step = 10");
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(message.contains("physics.substeps_per_control_step") && message.contains("at least 12"), "{message}");
+}
+
+#[test]
+fn a_missing_key_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replace("time_limit_s = 6.0\n", "");
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(message.contains("episode") && message.contains("time_limit_s"), "{message}");
+}
+
+#[test]
+fn an_unknown_observation_preset_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replace("preset = \"report\"", "preset = \"everything\"");
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(message.contains("observation.preset") && message.contains("everything"), "{message}");
+}
+
+#[test]
+fn a_missing_file_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("nowhere.toml");
+    let err = Config::load(&path).unwrap_err();
+    assert!(matches!(err, ConfigLoadError::Read { .. }));
+    assert!(err.to_string().contains("nowhere.toml"), "{err}");
+}
+
+#[test]
+fn invalid_toml_is_refused_with_its_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replace("[physics]", "[physics");
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(message.contains("variant.toml"), "{message}");
+}

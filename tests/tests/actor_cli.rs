@@ -1,0 +1,118 @@
+//! The `actor` binary from the outside: its JSON summary, its trace file, and
+//! exit status 2 with a message naming what is wrong for bad input.
+
+use std::process::Command;
+use std::time::Duration;
+
+use grasp_tests::{binary, config_path, run_with_watchdog};
+
+fn actor(args: &[&str]) -> std::process::Output {
+    run_with_watchdog(Command::new(binary("actor")).args(args), Duration::from_secs(120))
+}
+
+#[test]
+fn eval_prints_one_json_summary_and_writes_a_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("trace.jsonl");
+    let config = config_path("report.toml");
+    let out = actor(&[
+        "eval",
+        "--config",
+        config.to_str().unwrap(),
+        "--policy",
+        "scripted",
+        "--episodes",
+        "2",
+        "--seed",
+        "3",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is one JSON object");
+    for key in ["episodes", "successes", "success_rate", "mean_return", "mean_length"] {
+        assert!(summary.get(key).is_some(), "missing `{key}` in {summary}");
+    }
+    assert_eq!(summary["episodes"], 2);
+
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let lines: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let steps: f64 = summary["mean_length"].as_f64().unwrap() * 2.0;
+    assert_eq!(lines.len() as f64, steps, "one trace line per control step");
+    let first = &lines[0];
+    for key in [
+        "episode",
+        "step",
+        "time_s",
+        "joint_angles_rad",
+        "flange_pose_base",
+        "tool_point_m",
+        "end_effector_pose",
+        "cuboid_pose",
+        "reward",
+        "terminal",
+        "truncated",
+        "end",
+        "info",
+    ] {
+        assert!(first.get(key).is_some(), "trace line lacks `{key}`: {first}");
+    }
+    assert_eq!(first["joint_angles_rad"].as_array().unwrap().len(), 6);
+    assert_eq!(first["cuboid_pose"]["quaternion_xyzw"].as_array().unwrap().len(), 4);
+    assert!(first["info"]["contacts"].get("cuboid_end_effector").is_some());
+    assert_eq!(lines.last().unwrap()["episode"], 1);
+}
+
+#[test]
+fn a_config_with_an_unknown_key_exits_2_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let text =
+        std::fs::read_to_string(config_path("report.toml")).unwrap().replace("[physics]", "[physics]\nwobble = 1");
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, text).unwrap();
+    let out = actor(&["eval", "--config", bad.to_str().unwrap(), "--policy", "zero", "--episodes", "1"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("physics.wobble"), "{stderr}");
+}
+
+#[test]
+fn a_missing_config_file_exits_2_naming_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("missing.toml");
+    let out = actor(&["eval", "--config", missing.to_str().unwrap(), "--policy", "zero"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing.toml"));
+}
+
+#[test]
+fn a_bad_command_line_exits_2() {
+    let out = actor(&["eval", "--policy", "zero"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--config"));
+    let config = config_path("report.toml");
+    let out = actor(&["eval", "--config", config.to_str().unwrap(), "--policy", "no-such-policy"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no-such-policy"));
+}
+
+#[test]
+fn json_logs_are_one_object_per_line() {
+    let config = config_path("report.toml");
+    let out = actor(&[
+        "eval",
+        "--config",
+        config.to_str().unwrap(),
+        "--policy",
+        "zero",
+        "--episodes",
+        "1",
+        "--log-format",
+        "json",
+    ]);
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let line = stderr.lines().next().expect("a log line");
+    let v: serde_json::Value = serde_json::from_str(line).expect("a JSON log line");
+    assert!(v.get("level").is_some() && v.get("timestamp").is_some(), "{v}");
+}
