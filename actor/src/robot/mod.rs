@@ -4,6 +4,7 @@
 mod description;
 mod inverse_kinematics;
 mod kinematics;
+mod merge;
 
 pub use description::{
     DescriptionError, JointSpec, RobotDescription, BASE_LINK, END_EFFECTOR_LINK, FLANGE_LINK, NUM_JOINTS,
@@ -11,3 +12,4 @@ pub use description::{
 };
 pub use inverse_kinematics::{solve_ik, IkError, IkSettings};
 pub use kinematics::{ArmPose, Kinematics};
+pub use merge::merge_fixed_link;

@@ -6,7 +6,7 @@ use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use grasp_protocol::config::Config;
 
-use crate::robot::{RobotDescription, NUM_JOINTS};
+use crate::robot::{merge_fixed_link, RobotDescription, END_EFFECTOR_LINK, FLANGE_LINK, NUM_JOINTS};
 
 /// Building the scene failed.
 #[derive(Debug, thiserror::Error)]
@@ -34,8 +34,10 @@ pub struct SceneHandles {
     pub links: [RigidBodyHandle; NUM_JOINTS],
     /// The multibody joint of each revolute joint.
     pub joints: [MultibodyJointHandle; NUM_JOINTS],
-    /// The end effector's body.
+    /// The body that carries the end effector (the flange's: the two are one rigid body).
     pub end_effector: RigidBodyHandle,
+    /// Pose of the end effector link in that body's frame.
+    pub flange_to_end_effector: Isometry3<f64>,
     /// The end effector's colliders (stem and collar walls).
     pub end_effector_colliders: Vec<ColliderHandle>,
 }
@@ -114,11 +116,16 @@ impl SceneTemplate {
                 .friction_combine_rule(CoefficientCombineRule::Min),
             ..UrdfLoaderOptions::default()
         };
-        let urdf_robot = UrdfRobot::from_robot(&robot.urdf, options, std::path::Path::new("."));
+        // One rigid body for the flange and the end effector fixed to it.
+        let physics_urdf = merge_fixed_link(&robot.urdf, END_EFFECTOR_LINK).ok_or_else(|| SceneError::Robot {
+            path: robot.path.clone(),
+            message: format!("`{END_EFFECTOR_LINK}` must be attached to `{FLANGE_LINK}` by a fixed joint"),
+        })?;
+        let urdf_robot = UrdfRobot::from_robot(&physics_urdf, options, std::path::Path::new("."));
         let link_names: Vec<String> =
-            urdf_robot.links.iter().map(|l| robot.urdf.links[l.urdf_link_index].name.clone()).collect();
+            urdf_robot.links.iter().map(|l| physics_urdf.links[l.urdf_link_index].name.clone()).collect();
         let joint_names: Vec<String> =
-            urdf_robot.joints.iter().map(|j| robot.urdf.joints[j.urdf_joint_index].name.clone()).collect();
+            urdf_robot.joints.iter().map(|j| physics_urdf.joints[j.urdf_joint_index].name.clone()).collect();
         let inserted = urdf_robot.insert_using_multibody_joints(
             &mut bodies,
             &mut colliders,
@@ -140,15 +147,18 @@ impl SceneTemplate {
                 .ok_or_else(|| missing(format!("joint `{}` is not a multibody joint", spec.name)))?;
             joints.push(j);
         }
-        let ee = &inserted.links[link_index(crate::robot::END_EFFECTOR_LINK)?];
+        let flange = &inserted.links[link_index(FLANGE_LINK)?];
+        // The flange's own shapes come first in the merged link; the end effector's after.
+        let flange_shapes = robot.urdf.links.iter().find(|l| l.name == FLANGE_LINK).map_or(0, |l| l.collision.len());
         let handles = SceneHandles {
             desk,
             cuboid,
             cuboid_collider,
             links: links.try_into().expect("six links"),
             joints: joints.try_into().expect("six joints"),
-            end_effector: ee.body,
-            end_effector_colliders: ee.colliders.iter().map(|c| c.handle).collect(),
+            end_effector: flange.body,
+            flange_to_end_effector: robot.flange_to_end_effector,
+            end_effector_colliders: flange.colliders.iter().skip(flange_shapes).map(|c| c.handle).collect(),
         };
 
         // Servo motors, bounded by the description's torque limits; the
@@ -167,6 +177,7 @@ impl SceneTemplate {
         integration_parameters.num_solver_iterations = config.physics.solver_iterations as usize;
         // Recycled contact points drift inside a thin collar: see shared notes/task.md.
         integration_parameters.contact_recycling = false;
+        integration_parameters.normalized_prediction_distance = config.physics.contact_prediction_distance_m as Real;
 
         Ok(Self {
             bodies,

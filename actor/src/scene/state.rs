@@ -162,9 +162,11 @@ impl Scene {
         self.body_state(self.handles.cuboid)
     }
 
-    /// The end effector's state.
+    /// The end effector's state (its link frame's pose; the body's velocities).
     pub fn end_effector(&self) -> BodyState {
-        self.body_state(self.handles.end_effector)
+        let mut state = self.body_state(self.handles.end_effector);
+        state.pose *= self.handles.flange_to_end_effector;
+        state
     }
 
     /// The flange's (wrist-3 link's) state.

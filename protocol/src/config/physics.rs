@@ -19,6 +19,11 @@ pub struct PhysicsConfig {
     pub substeps_per_control_step: u32,
     /// Constraint-solver iterations of one physics step (rapier's `num_solver_iterations`).
     pub solver_iterations: u32,
+    /// Shapes closer than this get (speculative) contact constraints (m):
+    /// large enough for the fastest approach within one physics step, small
+    /// enough that the collar's walls, a few millimetres from the cuboid, do
+    /// not all become constraints at once (rapier's `prediction_distance`).
+    pub contact_prediction_distance_m: f64,
 }
 
 impl PhysicsConfig {
@@ -33,6 +38,7 @@ impl Validate for PhysicsConfig {
         in_range(p, "control_period_s", self.control_period_s, 1e-3, 1.0)?;
         int_in_range(p, "substeps_per_control_step", self.substeps_per_control_step.into(), 1, 1000)?;
         int_in_range(p, "solver_iterations", self.solver_iterations.into(), 1, 64)?;
+        in_range(p, "contact_prediction_distance_m", self.contact_prediction_distance_m, 1e-4, 0.1)?;
         if self.dt_s() > MAX_PHYSICS_DT_S * (1.0 + 1e-9) {
             return Err(InvalidValue::new(
                 format!("{p}.substeps_per_control_step"),
