@@ -1,0 +1,507 @@
+//! The actor's side: publish batches (loaned, written in place), receive
+//! the newest weights and control messages, wait without spinning.
+
+use core::mem::MaybeUninit;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::BackpressureAction;
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use iceoryx2::sample_mut_uninit::SampleMutUninit;
+
+use crate::config::{Config, ACTION_DIM, MAX_OBSERVATION_DIM};
+
+use super::cleanup::Cleaner;
+use super::clock::monotonic_ns;
+use super::error::{
+    ConnectError, LoanBatchError, PortCreateError, PublishBatchError, ReceiveMessageError, WaitError, WriteBatchError,
+};
+use super::messages::{
+    BatchHeader, ControlKind, ControlMessage, EpisodeStats, NormaliserStats, Transition, WeightsHeader,
+};
+use super::node::{iceoryx2_config, open_node, RunId};
+use super::services::{self, event, name, BatchService, Contract, ControlService, EventService, WeightsService};
+use super::validate::{check_weights, RejectCounts};
+use super::wait::{drain, wait_for_events, Wake};
+
+/// How an episode that ended at a step went (for the batch's statistics).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeSummary {
+    /// Undiscounted return of the whole episode.
+    pub episode_return: f64,
+    /// Its length in control steps.
+    pub length_steps: u64,
+    /// Whether it ended in success.
+    pub success: bool,
+}
+
+/// How a step ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StepEnd<'a> {
+    /// The episode goes on.
+    Continues,
+    /// The episode ended in a terminal state (bootstrap from 0).
+    Terminal(EpisodeSummary),
+    /// The time limit cut the episode off; `next_observation` is the
+    /// observation the step led to (bootstrap from its value).
+    Truncated {
+        /// The observation after the step (the preset's dimension).
+        next_observation: &'a [f32],
+        /// The episode.
+        episode: EpisodeSummary,
+    },
+}
+
+/// A control message for this actor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    /// End the run: finish, drop the port, exit 0.
+    Stop,
+    /// Run evaluation episodes (reserved for the evaluation issue).
+    Evaluate {
+        /// Id the answer carries.
+        request_id: u64,
+        /// The weights version to evaluate.
+        policy_version: u64,
+        /// Episodes to run.
+        episodes: u64,
+    },
+    /// A kind this build does not know (a newer learner); ignore it.
+    Unknown {
+        /// The wire value.
+        kind: u32,
+    },
+}
+
+/// Counters of an actor port.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ActorStats {
+    /// Batches handed to the learner.
+    pub batches_published: u64,
+    /// Weights messages accepted.
+    pub weights_received: u64,
+    /// Weights and control messages rejected, by reason.
+    pub rejected: RejectCounts,
+    /// Dead processes' resources this port removed.
+    pub dead_nodes_cleaned: u64,
+}
+
+/// Weights as received: held zero-copy in shared memory until dropped.
+/// At most two may be held at once; copy them into the policy and drop.
+#[derive(Debug)]
+pub struct ReceivedWeights {
+    sample: Sample<ipc::Service, [f32], WeightsHeader>,
+}
+
+impl ReceivedWeights {
+    /// The header.
+    pub fn header(&self) -> &WeightsHeader {
+        self.sample.user_header()
+    }
+
+    /// The weights version.
+    pub fn policy_version(&self) -> u64 {
+        self.header().policy_version
+    }
+
+    /// The weight-layout fingerprint; compare it with the policy's own
+    /// before loading the weights.
+    pub fn weight_layout(&self) -> u64 {
+        self.header().weight_layout
+    }
+
+    /// The observation normaliser that goes with the weights.
+    pub fn normaliser(&self) -> &NormaliserStats {
+        &self.header().normaliser
+    }
+
+    /// The flat weights.
+    pub fn weights(&self) -> &[f32] {
+        self.sample.payload()
+    }
+}
+
+/// An actor's connection to its run. Build one per actor process with
+/// [`ActorPort::connect`].
+#[derive(Debug)]
+pub struct ActorPort {
+    actor_id: u32,
+    contract: Contract,
+    run: RunId,
+    waitset: WaitSet<ipc::Service>,
+    publisher: Publisher<ipc::Service, [Transition], BatchHeader>,
+    learner_notifier: Notifier<ipc::Service>,
+    weights: Subscriber<ipc::Service, [f32], WeightsHeader>,
+    control: Subscriber<ipc::Service, ControlMessage, ()>,
+    wakeup: Listener<ipc::Service>,
+    cleaner: Cleaner,
+    next_sequence: u64,
+    stats: ActorStats,
+    // The services and the node outlive the ports above (fields drop in order).
+    _batches: BatchService,
+    _weights_service: WeightsService,
+    _control_service: ControlService,
+    _learner_wakeup: EventService,
+    _actor_wakeup: EventService,
+    node: Node<ipc::Service>,
+}
+
+impl ActorPort {
+    /// Connects actor `actor_id` (`0..transport.max_actors`) to run `run`.
+    /// Fails with [`ServiceOpenError::ForeignProtocol`](super::ServiceOpenError)
+    /// if the run's services were made by a process with another protocol.
+    pub fn connect(config: &Config, run: &RunId, actor_id: u32) -> Result<Self, ConnectError> {
+        let contract = Contract::new(config);
+        let t = &contract.transport;
+        if u64::from(actor_id) >= t.max_actors {
+            return Err(ConnectError::ActorId { actor_id, max_actors: t.max_actors });
+        }
+        let node = open_node(t, run, &format!("actor-{actor_id}"))?;
+        let mut cleaner = Cleaner::new(iceoryx2_config(t, run), Duration::from_millis(t.cleanup_interval_ms));
+        let service_err = |source| ConnectError::Service { run: run.to_string(), source };
+        let port_err = |source| ConnectError::Port { run: run.to_string(), source };
+        let batches = services::batch_service(&node, &contract).map_err(service_err)?;
+        let weights_service = services::weights_service(&node, &contract).map_err(service_err)?;
+        let control_service = services::control_service(&node, &contract).map_err(service_err)?;
+        let learner_wakeup = services::learner_wakeup_service(&node, &contract).map_err(service_err)?;
+        let actor_wakeup = services::actor_wakeup_service(&node, &contract).map_err(service_err)?;
+
+        // Subscribers and the listener first: the notifier's creation tells
+        // the learner to serve the newest weights to them.
+        let weights = weights_service
+            .subscriber_builder()
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Subscriber { service: name::WEIGHTS, cause }))?;
+        let control = control_service
+            .subscriber_builder()
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Subscriber { service: name::CONTROL, cause }))?;
+        let wakeup = actor_wakeup
+            .listener_builder()
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Listener { service: name::ACTOR_WAKEUP, cause }))?;
+        let timeout = Duration::from_millis(t.batch_send_timeout_ms);
+        let make_publisher = || {
+            batches
+                .publisher_builder()
+                .initial_max_slice_len(t.transitions_per_batch as usize)
+                .allocation_strategy(AllocationStrategy::Static)
+                .max_loaned_samples(1)
+                .set_backpressure_handler(move |info: &iceoryx2::port::BackpressureInfo| {
+                    if info.elapsed_time < timeout {
+                        BackpressureAction::Retry
+                    } else {
+                        BackpressureAction::DiscardDataAndFail
+                    }
+                })
+                .create()
+        };
+        // A crashed predecessor's publisher holds a slot until it is cleaned.
+        let publisher = match make_publisher() {
+            Err(PublisherCreateError::ExceedsMaxSupportedPublishers) => {
+                cleaner.run_now();
+                make_publisher()
+            }
+            other => other,
+        }
+        .map_err(|cause| port_err(PortCreateError::Publisher { service: name::BATCHES, cause }))?;
+        let learner_notifier = learner_wakeup
+            .notifier_builder()
+            .default_event_id(event::BATCH)
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Notifier { service: name::LEARNER_WAKEUP, cause }))?;
+        let waitset = WaitSetBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(|cause| port_err(PortCreateError::WaitSet { cause }))?;
+        tracing::info!(run = %run, actor_id, fingerprint = format_args!("{:016x}", contract.fingerprint), "actor connected");
+        Ok(Self {
+            actor_id,
+            contract,
+            run: run.clone(),
+            waitset,
+            publisher,
+            learner_notifier,
+            weights,
+            control,
+            wakeup,
+            cleaner,
+            next_sequence: 0,
+            stats: ActorStats::default(),
+            _batches: batches,
+            _weights_service: weights_service,
+            _control_service: control_service,
+            _learner_wakeup: learner_wakeup,
+            _actor_wakeup: actor_wakeup,
+            node,
+        })
+    }
+
+    /// This actor's id.
+    pub fn actor_id(&self) -> u32 {
+        self.actor_id
+    }
+
+    /// The run.
+    pub fn run(&self) -> &RunId {
+        &self.run
+    }
+
+    /// The counters.
+    pub fn stats(&self) -> ActorStats {
+        ActorStats { dead_nodes_cleaned: self.cleaner.cleaned(), ..self.stats.clone() }
+    }
+
+    /// Starts a batch made by weights `policy_version`: loans shared memory
+    /// for `transport.transitions_per_batch` transitions, which
+    /// [`BatchWriter::push`] writes in place.
+    pub fn begin_batch(&mut self, policy_version: u64) -> Result<BatchWriter<'_>, LoanBatchError> {
+        let loan_time_ns = monotonic_ns();
+        let n = self.contract.transport.transitions_per_batch as usize;
+        let sample = self.publisher.loan_slice_uninit(n).map_err(|cause| LoanBatchError::Loan {
+            actor_id: self.actor_id,
+            transitions: n as u64,
+            cause,
+        })?;
+        Ok(BatchWriter { port: self, sample, len: 0, episodes: EpisodeStats::default(), policy_version, loan_time_ns })
+    }
+
+    /// The newest weights that arrived since the last call, if any,
+    /// validated (fingerprint, sizes, finite numbers); rejected ones are
+    /// logged and counted. Non-blocking.
+    pub fn latest_weights(&mut self) -> Result<Option<ReceivedWeights>, ReceiveMessageError> {
+        let mut newest = None;
+        loop {
+            let sample = self.weights.receive().map_err(|cause| ReceiveMessageError::Receive {
+                service: name::WEIGHTS,
+                limit_hint: "two ReceivedWeights",
+                cause,
+            })?;
+            let Some(sample) = sample else { break };
+            let c = &self.contract;
+            match check_weights(
+                sample.user_header(),
+                sample.payload(),
+                c.fingerprint,
+                c.observation_dim,
+                c.transport.max_weights,
+            ) {
+                Ok(()) => {
+                    self.stats.weights_received += 1;
+                    newest = Some(ReceivedWeights { sample });
+                }
+                Err(reject) => {
+                    tracing::warn!(actor_id = self.actor_id, %reject, "rejected weights");
+                    self.stats.rejected.add(reject.kind);
+                }
+            }
+        }
+        Ok(newest)
+    }
+
+    /// The next control message for this actor, if any. Non-blocking.
+    pub fn poll_control(&mut self) -> Result<Option<Control>, ReceiveMessageError> {
+        loop {
+            let sample = self.control.receive().map_err(|cause| ReceiveMessageError::Receive {
+                service: name::CONTROL,
+                limit_hint: "one control sample",
+                cause,
+            })?;
+            let Some(sample) = sample else { return Ok(None) };
+            let m = *sample.payload();
+            if m.fingerprint != self.contract.fingerprint {
+                tracing::warn!(
+                    actor_id = self.actor_id,
+                    fingerprint = m.fingerprint,
+                    "rejected a foreign control message"
+                );
+                self.stats.rejected.add(super::validate::RejectKind::Fingerprint);
+                continue;
+            }
+            if !m.is_for(self.actor_id) {
+                continue;
+            }
+            return Ok(Some(match ControlKind::from_wire(m.kind) {
+                Some(ControlKind::Stop) => Control::Stop,
+                Some(ControlKind::Evaluate) => {
+                    Control::Evaluate { request_id: m.request_id, policy_version: m.policy_version, episodes: m.count }
+                }
+                None => {
+                    tracing::warn!(
+                        actor_id = self.actor_id,
+                        kind = m.kind,
+                        "ignoring a control message of unknown kind"
+                    );
+                    Control::Unknown { kind: m.kind }
+                }
+            }));
+        }
+    }
+
+    /// Sleeps until weights or a control message arrive, `timeout` passes,
+    /// or SIGINT/SIGTERM arrives; removes dead processes' resources every
+    /// `transport.cleanup_interval_ms` meanwhile. Then call
+    /// [`latest_weights`](Self::latest_weights) and
+    /// [`poll_control`](Self::poll_control).
+    pub fn wait(&mut self, timeout: Duration) -> Result<Wake, WaitError> {
+        let deadline = Instant::now().checked_add(timeout);
+        // Messages already here (their wake-up may have been drained by
+        // `publish`) end the wait at once.
+        if self.weights.has_samples().unwrap_or(false) || self.control.has_samples().unwrap_or(false) {
+            return Ok(Wake::Events);
+        }
+        loop {
+            self.cleaner.run_if_due();
+            let left = deadline.map_or(Duration::MAX, |d| d.saturating_duration_since(Instant::now()));
+            let slice = left.min(self.cleaner.time_until_due());
+            match wait_for_events(&self.waitset, &self.wakeup, name::ACTOR_WAKEUP, slice, |_| {})? {
+                Wake::Timeout if !left.is_zero() && slice < left => continue,
+                wake => return Ok(wake),
+            }
+        }
+    }
+
+    /// True once SIGINT or SIGTERM arrived (iceoryx2 catches them). Check
+    /// it between steps; cheap.
+    pub fn termination_requested(&self) -> bool {
+        self.node.wait(Duration::ZERO).is_err()
+    }
+
+    /// True if a learner is subscribed to the batches.
+    pub fn learner_connected(&self) -> bool {
+        self._batches.dynamic_config().number_of_subscribers() > 0
+    }
+
+    fn drain_wakeups(&mut self) -> Result<(), WaitError> {
+        drain(&self.wakeup, name::ACTOR_WAKEUP, &mut |_| {})
+    }
+}
+
+/// A batch being written in place into shared memory. Push exactly the
+/// fragment's steps, then [`publish`](Self::publish). Dropping it unsent
+/// returns the memory.
+pub struct BatchWriter<'a> {
+    port: &'a mut ActorPort,
+    sample: SampleMutUninit<ipc::Service, [MaybeUninit<Transition>], BatchHeader>,
+    len: usize,
+    episodes: EpisodeStats,
+    policy_version: u64,
+    loan_time_ns: u64,
+}
+
+impl BatchWriter<'_> {
+    /// Transitions written so far.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True if none was written.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// `transport.transitions_per_batch`.
+    pub fn capacity(&self) -> usize {
+        self.sample.payload().len()
+    }
+
+    /// True when no more fit.
+    pub fn is_full(&self) -> bool {
+        self.len == self.capacity()
+    }
+
+    /// Writes one step in place: the observation it was chosen from (the
+    /// preset's dimension), the unclipped action sample, its log-probability
+    /// under the batch's policy, the reward, and how the step ended.
+    pub fn push(
+        &mut self,
+        observation: &[f32],
+        action: [f32; ACTION_DIM],
+        log_prob: f32,
+        reward: f32,
+        end: StepEnd<'_>,
+    ) -> Result<(), WriteBatchError> {
+        if self.is_full() {
+            return Err(WriteBatchError::Full { capacity: self.capacity() });
+        }
+        let dim = self.port.contract.observation_dim;
+        let mut t = Transition { action, log_prob, reward, ..Transition::ZERO };
+        t.observation = pad(observation, dim)?;
+        match end {
+            StepEnd::Continues => {}
+            StepEnd::Terminal(e) => {
+                t.terminal = 1;
+                self.episodes.record(e.episode_return, e.length_steps, e.success);
+            }
+            StepEnd::Truncated { next_observation, episode: e } => {
+                t.truncated = 1;
+                t.next_observation = pad(next_observation, dim)?;
+                self.episodes.record(e.episode_return, e.length_steps, e.success);
+            }
+        }
+        self.sample.payload_mut()[self.len].write(t);
+        self.len += 1;
+        Ok(())
+    }
+
+    /// Sends the batch to the learner and wakes it; `final_observation` is
+    /// the observation after the last pushed step. Returns the batch's
+    /// sequence number. Waits while the learner's queue for this actor is
+    /// full, at most `transport.batch_send_timeout_ms`.
+    pub fn publish(self, final_observation: &[f32]) -> Result<u64, PublishBatchError> {
+        let Self { port, mut sample, len, episodes, policy_version, loan_time_ns } = self;
+        let actor_id = port.actor_id;
+        if len == 0 {
+            return Err(PublishBatchError::Empty { actor_id });
+        }
+        let dim = port.contract.observation_dim;
+        let final_observation =
+            pad(final_observation, dim).map_err(|source| PublishBatchError::FinalObservation { actor_id, source })?;
+        for slot in &mut sample.payload_mut()[len..] {
+            slot.write(Transition::ZERO);
+        }
+        let sequence = port.next_sequence;
+        port.next_sequence += 1;
+        *sample.user_header_mut() = BatchHeader {
+            fingerprint: port.contract.fingerprint,
+            actor_id,
+            observation_dim: dim as u32,
+            sequence,
+            policy_version,
+            transitions: len as u32,
+            reserved: 0,
+            episodes,
+            final_observation,
+            loan_time_ns,
+        };
+        // SAFETY: slots 0..len were written by `push`, the rest just above.
+        let sample = unsafe { sample.assume_init() };
+        let delivered = sample.send().map_err(|cause| PublishBatchError::Send { actor_id, sequence, cause })?;
+        if delivered == 0 {
+            return Err(PublishBatchError::NoLearner { actor_id, sequence });
+        }
+        port.stats.batches_published += 1;
+        if let Err(e) = port.learner_notifier.notify() {
+            tracing::warn!(actor_id, error = ?e, "batch sent but the learner's wake-up failed");
+        }
+        // Wake-ups for weights and control are consumed by `wait`; an actor
+        // that never waits must not let them pile up.
+        if let Err(e) = port.drain_wakeups() {
+            tracing::debug!(actor_id, error = %e, "draining wake-ups failed");
+        }
+        Ok(sequence)
+    }
+}
+
+/// `values` (the preset's dimension) padded with zeros.
+fn pad(values: &[f32], dim: usize) -> Result<[f32; MAX_OBSERVATION_DIM], WriteBatchError> {
+    if values.len() != dim {
+        return Err(WriteBatchError::ObservationDim { got: values.len(), dim });
+    }
+    let mut out = [0.0; MAX_OBSERVATION_DIM];
+    out[..dim].copy_from_slice(values);
+    Ok(out)
+}

@@ -1,0 +1,12 @@
+//! One clock every process reads the same: `CLOCK_MONOTONIC`, so a time
+//! stamped in one process can be subtracted in another (latency).
+
+/// Nanoseconds of `CLOCK_MONOTONIC` (system-wide, not per process).
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC exists on
+    // every Linux and cannot fail with a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    debug_assert_eq!(rc, 0);
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}

@@ -1,0 +1,397 @@
+//! The learner's side: receive validated batches, publish weights, send
+//! control messages, count what was rejected or lost, wait without spinning.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use iceoryx2::identifiers::UniquePublisherId;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+
+use crate::config::Config;
+
+use super::cleanup::Cleaner;
+use super::clock::monotonic_ns;
+use super::error::{
+    ConnectError, PortCreateError, PublishWeightsError, ReceiveMessageError, SendControlError, WaitError,
+};
+use super::messages::{BatchHeader, ControlKind, ControlMessage, NormaliserStats, Transition, WeightsHeader};
+use super::node::{iceoryx2_config, open_node, RunId};
+use super::services::{self, event, name, BatchService, Contract, ControlService, EventService, WeightsService};
+use super::validate::{check_batch, BatchRules, Reject, RejectCounts, RejectKind};
+use super::wait::{drain, wait_for_events, Wake};
+
+/// A batch that passed every check, held zero-copy in shared memory until
+/// dropped (at most `transport.learner_max_held_batches` at once).
+#[derive(Debug)]
+pub struct ReceivedBatch {
+    sample: Sample<ipc::Service, [Transition], BatchHeader>,
+}
+
+impl ReceivedBatch {
+    /// The header.
+    pub fn header(&self) -> &BatchHeader {
+        self.sample.user_header()
+    }
+
+    /// The transitions in use (`header().transitions` of them).
+    pub fn transitions(&self) -> &[Transition] {
+        &self.sample.payload()[..self.header().transitions as usize]
+    }
+
+    /// Nanoseconds since the actor loaned the batch (same-host monotonic clock).
+    pub fn age_ns(&self) -> u64 {
+        monotonic_ns().saturating_sub(self.header().loan_time_ns)
+    }
+}
+
+/// Counters of a learner port, for the metrics.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct LearnerStats {
+    /// Batches accepted.
+    pub accepted: u64,
+    /// Batches rejected, by reason.
+    pub rejected: RejectCounts,
+    /// Batches missing from the sequence numbers (lost on the way, e.g.
+    /// an actor's publish timed out).
+    pub lost: u64,
+    /// Actor ports seen to start over (a restarted actor process).
+    pub actor_restarts: u64,
+    /// Dead processes' resources this port removed.
+    pub dead_nodes_cleaned: u64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct ActorTrack {
+    origin: UniquePublisherId,
+    next_sequence: u64,
+}
+
+/// The learner's connection to its run. Build one with [`LearnerPort::connect`].
+#[derive(Debug)]
+pub struct LearnerPort {
+    contract: Contract,
+    rules: BatchRules,
+    run: RunId,
+    waitset: WaitSet<ipc::Service>,
+    batches: Subscriber<ipc::Service, [Transition], BatchHeader>,
+    wakeup: Listener<ipc::Service>,
+    weights: Publisher<ipc::Service, [f32], WeightsHeader>,
+    control: Publisher<ipc::Service, ControlMessage, ()>,
+    actor_notifier: Notifier<ipc::Service>,
+    cleaner: Cleaner,
+    current_version: Option<u64>,
+    control_sequence: u64,
+    actors: HashMap<u32, ActorTrack>,
+    stats: LearnerStats,
+    _batch_service: BatchService,
+    _weights_service: WeightsService,
+    _control_service: ControlService,
+    _learner_wakeup: EventService,
+    _actor_wakeup: EventService,
+    _node: Node<ipc::Service>,
+}
+
+impl LearnerPort {
+    /// Connects the learner to run `run`. Fails with
+    /// [`ServiceOpenError::ForeignProtocol`](super::ServiceOpenError) if the
+    /// run's services were made by a process with another protocol, and
+    /// with a subscriber error if another learner serves the run.
+    pub fn connect(config: &Config, run: &RunId) -> Result<Self, ConnectError> {
+        let contract = Contract::new(config);
+        let t = &contract.transport;
+        let node = open_node(t, run, "learner")?;
+        let mut cleaner = Cleaner::new(iceoryx2_config(t, run), Duration::from_millis(t.cleanup_interval_ms));
+        let service_err = |source| ConnectError::Service { run: run.to_string(), source };
+        let port_err = |source| ConnectError::Port { run: run.to_string(), source };
+        let batch_service = services::batch_service(&node, &contract).map_err(service_err)?;
+        let weights_service = services::weights_service(&node, &contract).map_err(service_err)?;
+        let control_service = services::control_service(&node, &contract).map_err(service_err)?;
+        let learner_wakeup = services::learner_wakeup_service(&node, &contract).map_err(service_err)?;
+        let actor_wakeup = services::actor_wakeup_service(&node, &contract).map_err(service_err)?;
+
+        let wakeup = learner_wakeup
+            .listener_builder()
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Listener { service: name::LEARNER_WAKEUP, cause }))?;
+        // A crashed predecessor's subscriber holds the one slot until cleaned.
+        let make_subscriber = || batch_service.subscriber_builder().create();
+        let batches = match make_subscriber() {
+            Err(SubscriberCreateError::ExceedsMaxSupportedSubscribers) => {
+                cleaner.run_now();
+                make_subscriber()
+            }
+            other => other,
+        }
+        .map_err(|cause| port_err(PortCreateError::Subscriber { service: name::BATCHES, cause }))?;
+        let weights = weights_service
+            .publisher_builder()
+            .initial_max_slice_len(t.max_weights as usize)
+            .allocation_strategy(AllocationStrategy::Static)
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Publisher { service: name::WEIGHTS, cause }))?;
+        let control = control_service
+            .publisher_builder()
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Publisher { service: name::CONTROL, cause }))?;
+        let actor_notifier = actor_wakeup
+            .notifier_builder()
+            .default_event_id(event::WEIGHTS)
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Notifier { service: name::ACTOR_WAKEUP, cause }))?;
+        let waitset = WaitSetBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(|cause| port_err(PortCreateError::WaitSet { cause }))?;
+        let rules = BatchRules {
+            fingerprint: contract.fingerprint,
+            observation_dim: contract.observation_dim,
+            transitions_per_batch: t.transitions_per_batch as usize,
+            max_actors: t.max_actors,
+            max_abs_action: t.max_abs_action as f32,
+            max_policy_lag: t.max_policy_lag,
+        };
+        tracing::info!(run = %run, fingerprint = format_args!("{:016x}", contract.fingerprint), "learner connected");
+        Ok(Self {
+            contract,
+            rules,
+            run: run.clone(),
+            waitset,
+            batches,
+            wakeup,
+            weights,
+            control,
+            actor_notifier,
+            cleaner,
+            current_version: None,
+            control_sequence: 0,
+            actors: HashMap::new(),
+            stats: LearnerStats::default(),
+            _batch_service: batch_service,
+            _weights_service: weights_service,
+            _control_service: control_service,
+            _learner_wakeup: learner_wakeup,
+            _actor_wakeup: actor_wakeup,
+            _node: node,
+        })
+    }
+
+    /// The run.
+    pub fn run(&self) -> &RunId {
+        &self.run
+    }
+
+    /// The counters.
+    pub fn stats(&self) -> LearnerStats {
+        LearnerStats { dead_nodes_cleaned: self.cleaner.cleaned(), ..self.stats.clone() }
+    }
+
+    /// The newest published policy version (`None` before the first).
+    pub fn current_policy_version(&self) -> Option<u64> {
+        self.current_version
+    }
+
+    /// Actor ports currently connected (publishers on `batches`; a crashed
+    /// one counts until it is cleaned).
+    pub fn connected_actors(&self) -> usize {
+        self._batch_service.dynamic_config().number_of_publishers()
+    }
+
+    /// The next batch that passes every check, if any; rejected ones are
+    /// logged with their reason and counted in [`stats`](Self::stats).
+    /// Non-blocking.
+    pub fn receive(&mut self) -> Result<Option<ReceivedBatch>, ReceiveMessageError> {
+        self.handle_events();
+        loop {
+            let sample = self.batches.receive().map_err(|cause| ReceiveMessageError::Receive {
+                service: name::BATCHES,
+                limit_hint: "transport.learner_max_held_batches",
+                cause,
+            })?;
+            let Some(sample) = sample else { return Ok(None) };
+            match self.check(&sample) {
+                Ok(()) => {
+                    self.stats.accepted += 1;
+                    return Ok(Some(ReceivedBatch { sample }));
+                }
+                Err(reject) => {
+                    let h = sample.user_header();
+                    tracing::warn!(
+                        actor_id = h.actor_id,
+                        sequence = h.sequence,
+                        publisher = %sample.origin(),
+                        %reject,
+                        "rejected a batch"
+                    );
+                    self.stats.rejected.add(reject.kind);
+                }
+            }
+        }
+    }
+
+    fn check(&mut self, sample: &Sample<ipc::Service, [Transition], BatchHeader>) -> Result<(), Reject> {
+        let header = sample.user_header();
+        check_batch(header, sample.payload(), &self.rules, self.current_version)?;
+        self.track_sequence(header, sample.origin())
+    }
+
+    /// Sequence numbers per actor port: a repeat is rejected, a gap counted
+    /// as lost; a new publisher for an actor id (a restart) starts over.
+    fn track_sequence(&mut self, header: &BatchHeader, origin: UniquePublisherId) -> Result<(), Reject> {
+        let track = self.actors.entry(header.actor_id).or_insert(ActorTrack { origin, next_sequence: 0 });
+        if track.origin != origin {
+            tracing::info!(actor_id = header.actor_id, "actor restarted: a new port publishes under its id");
+            self.stats.actor_restarts += 1;
+            *track = ActorTrack { origin, next_sequence: 0 };
+        }
+        if header.sequence < track.next_sequence {
+            return Err(Reject {
+                kind: RejectKind::Duplicate,
+                detail: format!("sequence {} again (expected {})", header.sequence, track.next_sequence),
+            });
+        }
+        if header.sequence > track.next_sequence {
+            let missing = header.sequence - track.next_sequence;
+            tracing::warn!(actor_id = header.actor_id, missing, "batches missing from the sequence");
+            self.stats.lost += missing;
+        }
+        track.next_sequence = header.sequence + 1;
+        Ok(())
+    }
+
+    /// Publishes weights `version` (strictly increasing) with their layout
+    /// fingerprint and normaliser; every actor, also one that connects
+    /// later, gets them. Batches are then checked against this version.
+    pub fn publish_weights(
+        &mut self,
+        version: u64,
+        weight_layout: u64,
+        normaliser: &NormaliserStats,
+        weights: &[f32],
+    ) -> Result<(), PublishWeightsError> {
+        self.publish_weights_with(version, weight_layout, normaliser, weights.len(), |dst| dst.copy_from_slice(weights))
+    }
+
+    /// Like [`publish_weights`](Self::publish_weights), but `fill` writes the
+    /// `count` weights in place into shared memory (no intermediate copy).
+    pub fn publish_weights_with(
+        &mut self,
+        version: u64,
+        weight_layout: u64,
+        normaliser: &NormaliserStats,
+        count: usize,
+        fill: impl FnOnce(&mut [f32]),
+    ) -> Result<(), PublishWeightsError> {
+        let max = self.contract.transport.max_weights;
+        if count as u64 > max {
+            return Err(PublishWeightsError::TooMany { count, max });
+        }
+        if let Some(last) = self.current_version.filter(|last| version <= *last) {
+            return Err(PublishWeightsError::VersionNotNewer { version, last });
+        }
+        let loan_time_ns = monotonic_ns();
+        let mut sample =
+            self.weights.loan_slice_uninit(count).map_err(|cause| PublishWeightsError::Loan { count, cause })?;
+        *sample.user_header_mut() = WeightsHeader {
+            fingerprint: self.contract.fingerprint,
+            policy_version: version,
+            weight_layout,
+            weight_count: count as u64,
+            normaliser: *normaliser,
+            loan_time_ns,
+        };
+        // Zero first so `fill` sees initialised memory, then let it write.
+        let mut sample = sample.write_from_fn(|_| 0.0);
+        fill(sample.payload_mut());
+        sample.send().map_err(|cause| PublishWeightsError::Send { version, cause })?;
+        self.current_version = Some(version);
+        self.notify_actors(event::WEIGHTS);
+        Ok(())
+    }
+
+    /// Tells every actor to stop (also actors that connect later).
+    pub fn send_stop(&mut self) -> Result<(), SendControlError> {
+        self.send_control(ControlMessage {
+            kind: ControlKind::Stop.wire(),
+            actor_id: ControlMessage::EVERY_ACTOR,
+            ..Default::default()
+        })
+    }
+
+    /// Sends a control message; its `fingerprint` and `sequence` are filled in.
+    pub fn send_control(&mut self, mut message: ControlMessage) -> Result<(), SendControlError> {
+        self.control_sequence += 1;
+        message.fingerprint = self.contract.fingerprint;
+        message.sequence = self.control_sequence;
+        self.control.send_copy(message).map_err(|cause| SendControlError::Send { kind: message.kind, cause })?;
+        self.notify_actors(event::CONTROL);
+        Ok(())
+    }
+
+    fn notify_actors(&self, id: iceoryx2::port::event_id::EventId) {
+        if let Err(e) = self.actor_notifier.notify_with_custom_event_id(id) {
+            tracing::warn!(error = ?e, "waking the actors failed");
+        }
+    }
+
+    /// Sleeps until a batch arrives, `timeout` passes, or SIGINT/SIGTERM
+    /// arrives; meanwhile removes dead processes' resources every
+    /// `transport.cleanup_interval_ms` and serves the newest weights to
+    /// actors that join. Then call [`receive`](Self::receive) until `None`.
+    pub fn wait(&mut self, timeout: Duration) -> Result<Wake, WaitError> {
+        let deadline = Instant::now().checked_add(timeout);
+        if self.batches.has_samples().unwrap_or(false) {
+            return Ok(Wake::Events);
+        }
+        loop {
+            if self.cleaner.run_if_due() > 0 {
+                self.serve_late_joiners();
+            }
+            let left = deadline.map_or(Duration::MAX, |d| d.saturating_duration_since(Instant::now()));
+            let slice = left.min(self.cleaner.time_until_due());
+            let mut batch = false;
+            let mut joined = false;
+            let wake = wait_for_events(&self.waitset, &self.wakeup, name::LEARNER_WAKEUP, slice, |id| {
+                batch |= id == event::BATCH;
+                joined |= id == event::PEER_JOINED;
+            })?;
+            if joined {
+                self.serve_late_joiners();
+            }
+            match wake {
+                Wake::Events if batch || self.batches.has_samples().unwrap_or(false) => return Ok(Wake::Events),
+                Wake::Events => continue,
+                Wake::Timeout if !left.is_zero() && slice < left => continue,
+                wake => return Ok(wake),
+            }
+        }
+    }
+
+    /// Handles pending wake-ups without blocking (joins).
+    fn handle_events(&mut self) {
+        let mut joined = false;
+        if let Err(e) = drain(&self.wakeup, name::LEARNER_WAKEUP, &mut |id| joined |= id == event::PEER_JOINED) {
+            tracing::debug!(error = %e, "draining wake-ups failed");
+        }
+        if joined {
+            self.serve_late_joiners();
+        }
+    }
+
+    /// Delivers the weights and control history to new subscribers now.
+    fn serve_late_joiners(&self) {
+        if let Err(e) = self.weights.update_connections() {
+            tracing::warn!(error = ?e, "connecting new weights subscribers failed");
+        }
+        if let Err(e) = self.control.update_connections() {
+            tracing::warn!(error = ?e, "connecting new control subscribers failed");
+        }
+        self.notify_actors(event::WEIGHTS);
+    }
+}

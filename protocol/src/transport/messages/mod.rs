@@ -1,0 +1,12 @@
+//! The fixed layouts that cross process boundaries. Every type is
+//! `#[repr(C)]`, [`ZeroCopySend`](iceoryx2::prelude::ZeroCopySend) and has an
+//! explicit `type_name`, so iceoryx2 matches them by name, size and
+//! alignment; [`super::protocol_fingerprint`] also hashes every field offset.
+
+mod batch;
+mod control;
+mod weights;
+
+pub use batch::{BatchHeader, EpisodeStats, Transition};
+pub use control::{ControlKind, ControlMessage};
+pub use weights::{NormaliserStats, WeightsHeader};

@@ -1,0 +1,79 @@
+//! The zero-copy actor–learner protocol over iceoryx2 shared memory.
+//!
+//! - **Batches**, actor → learner: [`BatchHeader`] + `[`[`Transition`]`]`,
+//!   loaned from shared memory and written in place ([`ActorPort::begin_batch`],
+//!   [`BatchWriter::push`], [`BatchWriter::publish`]); the learner receives
+//!   them zero-copy and checked ([`LearnerPort::receive`]).
+//! - **Weights**, learner → every actor: [`WeightsHeader`] + `[f32]`
+//!   ([`LearnerPort::publish_weights`], [`ActorPort::latest_weights`]);
+//!   history 1, so a late or restarted actor gets the newest at once.
+//! - **Control**, learner → every actor: [`ControlMessage`]
+//!   ([`LearnerPort::send_stop`], [`ActorPort::poll_control`]).
+//! - **Waiting**: [`ActorPort::wait`], [`LearnerPort::wait`] sleep on an
+//!   iceoryx2 listener in a WaitSet; nothing spins. They return
+//!   [`Wake::TerminationRequest`] on SIGINT/SIGTERM.
+//! - **Isolation**: each run has its own iceoryx2 prefix
+//!   (`transport.iceoryx2_prefix` + [`RunId`]), see [`node`].
+//! - **Safety**: every received message is checked ([`validate`]); bad
+//!   ones are rejected with a logged reason and counted, never a panic. A
+//!   process with another layout or preset is refused on connect
+//!   ([`ServiceOpenError::ForeignProtocol`], [`ServiceOpenError::ForeignLayout`]).
+//! - **Crashes**: ports remove dead processes' resources while they wait
+//!   ([`cleanup`]); restarted processes reconnect with no manual clean-up.
+//!
+//! # Example
+//! A learner and an actor of run `demo` (in one process here for brevity;
+//! in grasp they are separate processes, see `tests/tests/ipc_*.rs`):
+//! ```
+//! use std::time::Duration;
+//! use grasp_protocol::config::Config;
+//! use grasp_protocol::transport::{ActorPort, LearnerPort, NormaliserStats, RunId, StepEnd, Wake};
+//!
+//! let config = Config::load("../assets/config/report.toml".as_ref()).unwrap();
+//! let run = RunId::new(&format!("doc{}", std::process::id())).unwrap();
+//! let mut learner = LearnerPort::connect(&config, &run).unwrap();
+//! let mut actor = ActorPort::connect(&config, &run, 0).unwrap();
+//!
+//! // The learner publishes weights version 1; the actor picks them up.
+//! learner.publish_weights(1, 0xabc, &NormaliserStats::default(), &[0.5; 17]).unwrap();
+//! let weights = actor.latest_weights().unwrap().expect("weights arrived");
+//! assert_eq!((weights.policy_version(), weights.weights().len()), (1, 17));
+//!
+//! // The actor writes a batch in place and publishes it.
+//! let mut batch = actor.begin_batch(weights.policy_version()).unwrap();
+//! while !batch.is_full() {
+//!     batch.push(&[0.1], [0.2, -0.3], -1.2, -1.0, StepEnd::Continues).unwrap();
+//! }
+//! batch.publish(&[0.1]).unwrap();
+//!
+//! // The learner wakes and receives it, checked.
+//! assert_eq!(learner.wait(Duration::from_secs(5)).unwrap(), Wake::Events);
+//! let received = learner.receive().unwrap().expect("a valid batch");
+//! assert_eq!(received.transitions().len(), 256);
+//! ```
+
+mod actor;
+pub mod cleanup;
+mod clock;
+mod error;
+mod fingerprint;
+mod learner;
+pub mod messages;
+pub mod node;
+pub mod services;
+pub mod validate;
+mod wait;
+
+pub use actor::{ActorPort, ActorStats, BatchWriter, Control, EpisodeSummary, ReceivedWeights, StepEnd};
+pub use clock::monotonic_ns;
+pub use error::{
+    ConnectError, LoanBatchError, NodeOpenError, PortCreateError, PublishBatchError, PublishWeightsError,
+    ReceiveMessageError, RunIdError, SendControlError, ServiceOpenError, WaitError, WriteBatchError,
+};
+pub use fingerprint::{protocol_fingerprint, PROTOCOL_VERSION};
+pub use learner::{LearnerPort, LearnerStats, ReceivedBatch};
+pub use messages::{
+    BatchHeader, ControlKind, ControlMessage, EpisodeStats, NormaliserStats, Transition, WeightsHeader,
+};
+pub use node::RunId;
+pub use wait::Wake;

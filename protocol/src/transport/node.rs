@@ -1,0 +1,83 @@
+//! Run isolation and nodes: every run has its own iceoryx2 prefix
+//! (`transport.iceoryx2_prefix` + run id + `_`), so its files in `/dev/shm`
+//! and `/tmp/iceoryx2` cannot meet another run's, and each process of the
+//! run opens one [`Node`] under it.
+
+use core::fmt;
+
+use iceoryx2::config::Config as IoxConfig;
+use iceoryx2::prelude::*;
+
+use crate::config::TransportConfig;
+
+use super::error::{NodeOpenError, RunIdError};
+
+/// The longest run id (bytes).
+pub const MAX_RUN_ID_LEN: usize = 48;
+
+/// A run's name: 1 to [`MAX_RUN_ID_LEN`] letters, digits, `_` or `-`. Every
+/// process of a run is given the same one (the launcher's `--run-id`).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RunId(String);
+
+impl RunId {
+    /// Checks `id`.
+    pub fn new(id: &str) -> Result<Self, RunIdError> {
+        let ok = !id.is_empty()
+            && id.len() <= MAX_RUN_ID_LEN
+            && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+        if ok {
+            Ok(Self(id.to_owned()))
+        } else {
+            Err(RunIdError { id: id.to_owned() })
+        }
+    }
+
+    /// The id as given.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl fmt::Display for RunId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// The iceoryx2 file prefix of `run`: `<iceoryx2_prefix><run>_`.
+pub fn run_prefix(transport: &TransportConfig, run: &RunId) -> String {
+    format!("{}{}_", transport.iceoryx2_prefix, run)
+}
+
+/// The iceoryx2 configuration of `run`: iceoryx2's built-in defaults (no
+/// config file is searched, so every process agrees) with the run's prefix.
+pub fn iceoryx2_config(transport: &TransportConfig, run: &RunId) -> IoxConfig {
+    let mut config = IoxConfig::default();
+    let prefix = run_prefix(transport, run);
+    // Both parts were checked to be short and made of [A-Za-z0-9_-].
+    config.global.prefix = FileName::new(prefix.as_bytes()).expect("a checked prefix is a valid file name");
+    config
+}
+
+/// Opens this process's node of `run`, named `name` (shown by
+/// `iox2 node list`). Dead nodes of the run are cleaned on the way
+/// (iceoryx2 does that on node creation).
+pub fn open_node(transport: &TransportConfig, run: &RunId, name: &str) -> Result<Node<ipc::Service>, NodeOpenError> {
+    quiet_iceoryx2_logs();
+    let config = iceoryx2_config(transport, run);
+    let node_name =
+        NodeName::new(name).map_err(|_| NodeOpenError::Name { name: name.to_owned(), run: run.to_string() })?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(&config)
+        .create::<ipc::Service>()
+        .map_err(|cause| NodeOpenError::Create { run: run.to_string(), prefix: run_prefix(transport, run), cause })
+}
+
+/// iceoryx2 logs to the console at `Info` by default; grasp logs through
+/// tracing, so only iceoryx2's warnings and errors are kept unless
+/// `IOX2_LOG_LEVEL` says otherwise.
+fn quiet_iceoryx2_logs() {
+    set_log_level_from_env_or(LogLevel::Warn);
+}

@@ -1,0 +1,397 @@
+//! Checks of what is received. A message that fails is rejected with a
+//! [`Reject`] (logged by the port and counted per [`RejectKind`]), never a
+//! panic: the learner goes on with the next one.
+
+use core::fmt;
+
+use crate::config::MAX_OBSERVATION_DIM;
+
+use super::messages::{BatchHeader, Transition, WeightsHeader};
+
+/// Why a message was rejected, for counting (one metric per kind).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum RejectKind {
+    /// Another protocol fingerprint: another build or preset.
+    Fingerprint,
+    /// Actor id outside `0..max_actors`.
+    ActorId,
+    /// Observation dimension, transition count or slice length wrong.
+    Size,
+    /// A NaN or infinity.
+    NotFinite,
+    /// |action| above `transport.max_abs_action`.
+    ActionRange,
+    /// Flags not 0/1, both set, reserved bytes or unused observation entries not zero.
+    Malformed,
+    /// The episode statistics disagree with the transitions.
+    EpisodeStats,
+    /// Made by a policy version the learner has not published yet.
+    FuturePolicy,
+    /// Made by a policy more than `max_policy_lag` versions old.
+    StalePolicy,
+    /// A sequence number this actor port already sent.
+    Duplicate,
+}
+
+impl RejectKind {
+    /// Every kind, in counting order.
+    pub const ALL: [RejectKind; 10] = [
+        Self::Fingerprint,
+        Self::ActorId,
+        Self::Size,
+        Self::NotFinite,
+        Self::ActionRange,
+        Self::Malformed,
+        Self::EpisodeStats,
+        Self::FuturePolicy,
+        Self::StalePolicy,
+        Self::Duplicate,
+    ];
+
+    /// The metric name (`transport/rejected_<name>`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Fingerprint => "fingerprint",
+            Self::ActorId => "actor_id",
+            Self::Size => "size",
+            Self::NotFinite => "not_finite",
+            Self::ActionRange => "action_range",
+            Self::Malformed => "malformed",
+            Self::EpisodeStats => "episode_stats",
+            Self::FuturePolicy => "future_policy",
+            Self::StalePolicy => "stale_policy",
+            Self::Duplicate => "duplicate",
+        }
+    }
+
+    fn index(self) -> usize {
+        Self::ALL.iter().position(|k| *k == self).expect("ALL lists every kind")
+    }
+}
+
+/// A rejection: its kind and a sentence saying what was wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reject {
+    /// For counting.
+    pub kind: RejectKind,
+    /// For the log.
+    pub detail: String,
+}
+
+impl Reject {
+    fn new(kind: RejectKind, detail: impl Into<String>) -> Self {
+        Self { kind, detail: detail.into() }
+    }
+}
+
+impl fmt::Display for Reject {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.kind.name(), self.detail)
+    }
+}
+
+/// Rejections counted per kind.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RejectCounts([u64; RejectKind::ALL.len()]);
+
+impl RejectCounts {
+    /// Counts one.
+    pub fn add(&mut self, kind: RejectKind) {
+        self.0[kind.index()] += 1;
+    }
+
+    /// Rejections of `kind`.
+    pub fn get(&self, kind: RejectKind) -> u64 {
+        self.0[kind.index()]
+    }
+
+    /// All rejections.
+    pub fn total(&self) -> u64 {
+        self.0.iter().sum()
+    }
+
+    /// (kind, count) for every kind.
+    pub fn iter(&self) -> impl Iterator<Item = (RejectKind, u64)> + '_ {
+        RejectKind::ALL.iter().map(|k| (*k, self.get(*k)))
+    }
+}
+
+/// What a batch must satisfy, from the run's contract.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchRules {
+    /// The run's protocol fingerprint.
+    pub fingerprint: u64,
+    /// The preset's observation dimension.
+    pub observation_dim: usize,
+    /// `transport.transitions_per_batch`: the slice length.
+    pub transitions_per_batch: usize,
+    /// `transport.max_actors`.
+    pub max_actors: u64,
+    /// `transport.max_abs_action`.
+    pub max_abs_action: f32,
+    /// `transport.max_policy_lag`.
+    pub max_policy_lag: u64,
+}
+
+/// Checks one batch against `rules`, with `current_version` the learner's
+/// newest published policy version (`None` before the first). `slice` is
+/// the whole received slice; only `header.transitions` of it are in use.
+pub fn check_batch(
+    header: &BatchHeader,
+    slice: &[Transition],
+    rules: &BatchRules,
+    current_version: Option<u64>,
+) -> Result<(), Reject> {
+    use RejectKind as K;
+    if header.fingerprint != rules.fingerprint {
+        return Err(Reject::new(
+            K::Fingerprint,
+            format!(
+                "fingerprint {:016x} from actor {}, the run's is {:016x} (another build or observation preset)",
+                header.fingerprint, header.actor_id, rules.fingerprint
+            ),
+        ));
+    }
+    if u64::from(header.actor_id) >= rules.max_actors {
+        return Err(Reject::new(
+            K::ActorId,
+            format!("actor id {} >= max_actors {}", header.actor_id, rules.max_actors),
+        ));
+    }
+    if header.observation_dim as usize != rules.observation_dim {
+        return Err(Reject::new(
+            K::Size,
+            format!("observation_dim {}, the preset's is {}", header.observation_dim, rules.observation_dim),
+        ));
+    }
+    if slice.len() != rules.transitions_per_batch {
+        return Err(Reject::new(
+            K::Size,
+            format!("slice of {} transitions, transitions_per_batch is {}", slice.len(), rules.transitions_per_batch),
+        ));
+    }
+    let n = header.transitions as usize;
+    if n == 0 || n > slice.len() {
+        return Err(Reject::new(K::Size, format!("header says {n} transitions in a slice of {}", slice.len())));
+    }
+    if header.reserved != 0 {
+        return Err(Reject::new(K::Malformed, "header's reserved field is not zero"));
+    }
+    check_policy_version(header.policy_version, rules.max_policy_lag, current_version)?;
+    let dim = rules.observation_dim;
+    check_observation(&header.final_observation, dim).map_err(|e| e.at("final_observation"))?;
+    let mut flagged = 0u32;
+    for (i, t) in slice[..n].iter().enumerate() {
+        check_observation(&t.observation, dim).map_err(|e| e.at(&format!("transition {i}: observation")))?;
+        check_observation(&t.next_observation, dim).map_err(|e| e.at(&format!("transition {i}: next_observation")))?;
+        if !t.log_prob.is_finite() || !t.reward.is_finite() || !t.action.iter().all(|a| a.is_finite()) {
+            return Err(Reject::new(K::NotFinite, format!("transition {i}: action, log_prob or reward is not finite")));
+        }
+        if let Some(a) = t.action.iter().find(|a| a.abs() > rules.max_abs_action) {
+            return Err(Reject::new(
+                K::ActionRange,
+                format!("transition {i}: action entry {a} beyond max_abs_action {}", rules.max_abs_action),
+            ));
+        }
+        if t.terminal > 1 || t.truncated > 1 || (t.terminal == 1 && t.truncated == 1) || t.reserved != [0; 2] {
+            return Err(Reject::new(
+                K::Malformed,
+                format!("transition {i}: terminal {} truncated {} reserved {:?}", t.terminal, t.truncated, t.reserved),
+            ));
+        }
+        if t.truncated == 0 && t.next_observation.iter().any(|v| *v != 0.0) {
+            return Err(Reject::new(
+                K::Malformed,
+                format!("transition {i}: next_observation set on a non-truncated step"),
+            ));
+        }
+        flagged += u32::from(t.ends_episode());
+    }
+    let e = &header.episodes;
+    if e.episodes != flagged || e.successes > e.episodes || !e.return_sum.is_finite() {
+        return Err(Reject::new(
+            K::EpisodeStats,
+            format!(
+                "{} episodes ({} successes, return sum {}) but {flagged} transitions end an episode",
+                e.episodes, e.successes, e.return_sum
+            ),
+        ));
+    }
+    if e.length_sum_steps < u64::from(e.episodes) {
+        return Err(Reject::new(
+            K::EpisodeStats,
+            format!("{} episodes of total length {}", e.episodes, e.length_sum_steps),
+        ));
+    }
+    Ok(())
+}
+
+/// Accepts `version` if the learner has published it and it is at most
+/// `max_lag` versions behind `current`.
+pub fn check_policy_version(version: u64, max_lag: u64, current: Option<u64>) -> Result<(), Reject> {
+    let Some(current) = current else {
+        return Err(Reject::new(
+            RejectKind::FuturePolicy,
+            format!("policy version {version}, but the learner has published no weights yet"),
+        ));
+    };
+    if version > current {
+        return Err(Reject::new(
+            RejectKind::FuturePolicy,
+            format!("policy version {version} is newer than the learner's {current}"),
+        ));
+    }
+    if current - version > max_lag {
+        return Err(Reject::new(
+            RejectKind::StalePolicy,
+            format!("policy version {version} is {} behind {current}, max_policy_lag is {max_lag}", current - version),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks a weights message: fingerprint, sizes, finite numbers, a
+/// non-negative variance and count.
+pub fn check_weights(
+    header: &WeightsHeader,
+    weights: &[f32],
+    fingerprint: u64,
+    observation_dim: usize,
+    max_weights: u64,
+) -> Result<(), Reject> {
+    use RejectKind as K;
+    if header.fingerprint != fingerprint {
+        return Err(Reject::new(
+            K::Fingerprint,
+            format!("weights fingerprint {:016x}, the run's is {fingerprint:016x}", header.fingerprint),
+        ));
+    }
+    if header.weight_count != weights.len() as u64 || header.weight_count > max_weights {
+        return Err(Reject::new(
+            K::Size,
+            format!(
+                "header says {} weights, slice has {}, max_weights {max_weights}",
+                header.weight_count,
+                weights.len()
+            ),
+        ));
+    }
+    let n = &header.normaliser;
+    let stats_ok = n.count.is_finite()
+        && n.count >= 0.0
+        && n.mean.iter().all(|v| v.is_finite())
+        && n.var.iter().all(|v| v.is_finite() && *v >= 0.0);
+    if !stats_ok {
+        return Err(Reject::new(K::NotFinite, "normaliser statistics are not finite, or a variance or count < 0"));
+    }
+    if n.mean[observation_dim.min(MAX_OBSERVATION_DIM)..].iter().any(|v| *v != 0.0) {
+        return Err(Reject::new(K::Malformed, "normaliser mean is set beyond the observation dimension"));
+    }
+    if !weights.iter().all(|w| w.is_finite()) {
+        return Err(Reject::new(K::NotFinite, "a weight is not finite"));
+    }
+    Ok(())
+}
+
+/// Observation check: finite, and zero from `dim` on.
+fn check_observation(obs: &[f32; MAX_OBSERVATION_DIM], dim: usize) -> Result<(), Reject> {
+    if !obs.iter().all(|v| v.is_finite()) {
+        return Err(Reject::new(RejectKind::NotFinite, "an entry is not finite"));
+    }
+    if obs[dim..].iter().any(|v| *v != 0.0) {
+        return Err(Reject::new(
+            RejectKind::Malformed,
+            format!("entries from the preset's dimension {dim} on are not zero"),
+        ));
+    }
+    Ok(())
+}
+
+impl Reject {
+    fn at(mut self, place: &str) -> Self {
+        self.detail = format!("{place}: {}", self.detail);
+        self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rules() -> BatchRules {
+        BatchRules {
+            fingerprint: 7,
+            observation_dim: 1,
+            transitions_per_batch: 4,
+            max_actors: 2,
+            max_abs_action: 10.0,
+            max_policy_lag: 1,
+        }
+    }
+
+    fn good() -> (BatchHeader, Vec<Transition>) {
+        let mut header =
+            BatchHeader { fingerprint: 7, observation_dim: 1, transitions: 4, policy_version: 3, ..Default::default() };
+        let mut slice = vec![Transition::ZERO; 4];
+        for (i, t) in slice.iter_mut().enumerate() {
+            t.observation[0] = i as f32;
+            t.action = [0.5, -0.5];
+            t.reward = -1.0;
+        }
+        slice[1].truncated = 1;
+        slice[1].next_observation[0] = 2.5;
+        header.episodes.record(-2.0, 2, false);
+        (header, slice)
+    }
+
+    #[test]
+    fn a_good_batch_passes() {
+        let (h, s) = good();
+        assert_eq!(check_batch(&h, &s, &rules(), Some(3)), Ok(()));
+        assert_eq!(check_batch(&h, &s, &rules(), Some(4)), Ok(()));
+    }
+
+    fn kind(h: &BatchHeader, s: &[Transition], current: Option<u64>) -> RejectKind {
+        check_batch(h, s, &rules(), current).expect_err("must be rejected").kind
+    }
+
+    #[test]
+    fn each_fault_is_rejected_with_its_kind() {
+        let (h, s) = good();
+        assert_eq!(kind(&BatchHeader { fingerprint: 8, ..h }, &s, Some(3)), RejectKind::Fingerprint);
+        assert_eq!(kind(&BatchHeader { actor_id: 2, ..h }, &s, Some(3)), RejectKind::ActorId);
+        assert_eq!(kind(&BatchHeader { transitions: 5, ..h }, &s, Some(3)), RejectKind::Size);
+        assert_eq!(kind(&BatchHeader { observation_dim: 16, ..h }, &s, Some(3)), RejectKind::Size);
+        assert_eq!(kind(&h, &s[..3], Some(3)), RejectKind::Size);
+        assert_eq!(kind(&h, &s, Some(2)), RejectKind::FuturePolicy);
+        assert_eq!(kind(&h, &s, None), RejectKind::FuturePolicy);
+        assert_eq!(kind(&h, &s, Some(5)), RejectKind::StalePolicy);
+        let mut bad = s.clone();
+        bad[2].reward = f32::NAN;
+        assert_eq!(kind(&h, &bad, Some(3)), RejectKind::NotFinite);
+        let mut bad = s.clone();
+        bad[0].observation[0] = f32::INFINITY;
+        assert_eq!(kind(&h, &bad, Some(3)), RejectKind::NotFinite);
+        let mut bad = s.clone();
+        bad[0].action[1] = 11.0;
+        assert_eq!(kind(&h, &bad, Some(3)), RejectKind::ActionRange);
+        let mut bad = s.clone();
+        bad[0].observation[1] = 1.0;
+        assert_eq!(kind(&h, &bad, Some(3)), RejectKind::Malformed);
+        let mut bad = s.clone();
+        bad[1].terminal = 1;
+        assert_eq!(kind(&h, &bad, Some(3)), RejectKind::Malformed);
+        let mut bad = s.clone();
+        bad[3].terminal = 1;
+        assert_eq!(kind(&h, &bad, Some(3)), RejectKind::EpisodeStats);
+    }
+
+    #[test]
+    fn counts_add_up() {
+        let mut c = RejectCounts::default();
+        c.add(RejectKind::Size);
+        c.add(RejectKind::Size);
+        c.add(RejectKind::Duplicate);
+        assert_eq!((c.get(RejectKind::Size), c.get(RejectKind::Duplicate), c.total()), (2, 1, 3));
+    }
+}
