@@ -10,4 +10,5 @@
 
 pub mod config;
 pub mod logging;
+pub mod policy;
 pub mod transport;

@@ -1,0 +1,27 @@
+//! grasp's learner: PPO (clipped surrogate, GAE) on CPU libtorch.
+//!
+//! Read top to bottom like CleanRL's single-file PPO, one concern a file:
+//! - [`rollout`]: the samples ([`rollout::Fragment`]) and the
+//!   [`rollout::RolloutSource`] trait data sources implement; [`toy`]: the
+//!   in-process test/demo source (a 1-D point reaching a target);
+//! - [`init`] and [`model`]: the networks, whose parameters are the flat
+//!   vectors of `grasp_protocol::policy`'s layouts;
+//! - [`normalise`]: observation statistics (shipped with the weights) and
+//!   reward scaling;
+//! - [`ppo`]: [`ppo::gae`], [`ppo::loss`], [`ppo::adam`], [`ppo::update`];
+//! - [`trainer`]: one iteration; [`run`]: a whole run with its artefacts
+//!   ([`metrics`], [`checkpoint`], [`plots`]); [`bench`]: speed.
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod checkpoint;
+pub mod init;
+pub mod metrics;
+pub mod model;
+pub mod normalise;
+pub mod plots;
+pub mod ppo;
+pub mod rollout;
+pub mod run;
+pub mod toy;
+pub mod trainer;

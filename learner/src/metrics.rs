@@ -1,0 +1,161 @@
+//! Per-iteration diagnostics, one JSON object per line in `DIR/metrics.jsonl`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::ppo::update::UpdateStats;
+
+/// Everything logged for one iteration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationMetrics {
+    /// 1-based iteration number.
+    pub iteration: u64,
+    /// Policy version after this iteration's update.
+    pub policy_version: u64,
+    /// Environment steps trained on so far.
+    pub env_steps: u64,
+    /// Samples in this iteration.
+    pub samples: u64,
+    /// Episode statistics of the episodes finished while collecting.
+    pub charts: Charts,
+    /// Update diagnostics, averaged over all minibatches.
+    pub losses: Losses,
+    /// Wall-clock time spent.
+    pub time: Timing,
+}
+
+/// `charts/`: what the agent achieved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Charts {
+    /// Episodes finished.
+    pub episodes: u64,
+    /// Mean raw return of those episodes (None when none finished).
+    pub episode_return_mean: Option<f64>,
+    /// Mean length in steps.
+    pub episode_length_mean: Option<f64>,
+    /// Fraction of those episodes that succeeded.
+    pub success_rate: Option<f64>,
+    /// Step size used.
+    pub step_size: f64,
+    /// Mean of (current version − sample's version).
+    pub policy_lag_mean: f64,
+    /// Largest such lag.
+    pub policy_lag_max: u64,
+}
+
+/// `losses/`: the update's diagnostics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Losses {
+    /// Clipped surrogate loss.
+    pub policy_loss: f64,
+    /// Value MSE.
+    pub value_loss: f64,
+    /// Mean policy entropy (nats).
+    pub entropy: f64,
+    /// Approximate KL (k3).
+    pub approx_kl: f64,
+    /// Fraction of clipped ratios.
+    pub clip_fraction: f64,
+    /// Explained variance of V_old against the returns.
+    pub explained_variance: Option<f64>,
+    /// Global gradient norm before clipping.
+    pub grad_norm: f64,
+    /// Minibatch steps.
+    pub minibatches: u64,
+}
+
+impl Losses {
+    /// From the update's stats and the batch's explained variance.
+    pub fn new(u: &UpdateStats, explained_variance: f64) -> Self {
+        Self {
+            policy_loss: u.policy_loss,
+            value_loss: u.value_loss,
+            entropy: u.entropy,
+            approx_kl: u.approx_kl,
+            clip_fraction: u.clip_fraction,
+            explained_variance: explained_variance.is_finite().then_some(explained_variance),
+            grad_norm: u.grad_norm,
+            minibatches: u.minibatches,
+        }
+    }
+}
+
+/// `time/`: seconds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Waiting for samples (s).
+    pub collect_s: f64,
+    /// Normalisation, values, GAE and the PPO update (s).
+    pub update_s: f64,
+    /// The whole iteration (s).
+    pub iteration_s: f64,
+    /// Samples / iteration time.
+    pub samples_per_s: f64,
+}
+
+/// Reading or writing `metrics.jsonl` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum MetricsError {
+    /// I/O.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the OS said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A line is not an iteration record.
+    #[error("{path}:{line}: not a metrics record ({message}); move the file away to start fresh")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// Why.
+        message: String,
+    },
+}
+
+/// Reads every record of `path` (none if it does not exist).
+pub fn read_all(path: &Path) -> Result<Vec<IterationMetrics>, MetricsError> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(source) => return Err(MetricsError::Io { path: path.to_owned(), source }),
+    };
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            serde_json::from_str(l).map_err(|e| MetricsError::Parse {
+                path: path.to_owned(),
+                line: i + 1,
+                message: e.to_string(),
+            })
+        })
+        .collect()
+}
+
+/// Rewrites `path` atomically with `records` (used by `--resume` to drop
+/// iterations after the checkpoint it continues from).
+pub fn rewrite(path: &Path, records: &[IterationMetrics]) -> Result<(), MetricsError> {
+    let mut text = String::new();
+    for r in records {
+        text.push_str(&serde_json::to_string(r).expect("metrics serialise"));
+        text.push('\n');
+    }
+    grasp_protocol::policy::file::write_atomically(path, text.as_bytes())
+        .map_err(|source| MetricsError::Io { path: path.to_owned(), source })
+}
+
+/// Appends one record as a line.
+pub fn append(path: &Path, record: &IterationMetrics) -> Result<(), MetricsError> {
+    let io = |source| MetricsError::Io { path: path.to_owned(), source };
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
+    let mut line = serde_json::to_string(record).expect("metrics serialise");
+    line.push('\n');
+    f.write_all(line.as_bytes()).map_err(io)
+}

@@ -1,0 +1,100 @@
+//! The learner's normalisers: observations (shipped to the actors with the
+//! weights) and rewards (learner only).
+
+use std::collections::HashMap;
+
+use grasp_protocol::config::PpoConfig;
+use grasp_protocol::policy::{ObservationNormaliser, RunningStatistics};
+
+use crate::rollout::Fragment;
+
+/// Observation normalisation by running mean and variance, or none.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObservationNormalisation {
+    /// The normaliser, `None` when `ppo.observation_normalisation.enabled` is false.
+    pub normaliser: Option<ObservationNormaliser>,
+}
+
+impl ObservationNormalisation {
+    /// Fresh statistics (count 0) for `observation_dim`-entry observations.
+    pub fn new(config: &PpoConfig, observation_dim: usize) -> Self {
+        let c = &config.observation_normalisation;
+        Self {
+            normaliser: c.enabled.then(|| ObservationNormaliser {
+                statistics: RunningStatistics::new(observation_dim),
+                clip: c.clip,
+                epsilon: c.epsilon,
+            }),
+        }
+    }
+
+    /// Normalises row-major raw observations in place (nothing when off).
+    pub fn normalise_rows(&self, rows: &mut [f32]) {
+        if let Some(n) = &self.normaliser {
+            n.normalise_rows_in_place(rows);
+        }
+    }
+
+    /// Adds raw observations to the statistics (nothing when off).
+    pub fn update(&mut self, raw_rows: &[f32]) {
+        if let Some(n) = &mut self.normaliser {
+            n.statistics.update_from_rows(raw_rows);
+        }
+    }
+}
+
+/// Reward scaling by the running standard deviation of the discounted return
+/// (the report's reward normalisation; gymnasium's `NormalizeReward`):
+/// per environment, G ← γ·G + r (G ← 0 after an episode ends); the running
+/// variance of G is updated every step, and the reward is divided by
+/// √(Var(G) + ε), then clipped to ±clip. The mean is not subtracted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RewardScaler {
+    /// Off: rewards pass unchanged.
+    pub enabled: bool,
+    /// γ of the discounted return.
+    pub discount: f64,
+    /// Scaled rewards are clipped to ±this.
+    pub clip: f64,
+    /// Added to the variance.
+    pub epsilon: f64,
+    /// Running statistics of G over all environments.
+    pub statistics: RunningStatistics,
+    /// G per environment stream (not checkpointed: restarts at 0 on resume).
+    pub returns: HashMap<u64, f64>,
+}
+
+impl RewardScaler {
+    /// A scaler with no data yet.
+    pub fn new(config: &PpoConfig) -> Self {
+        let c = &config.reward_normalisation;
+        Self {
+            enabled: c.enabled,
+            discount: config.discount,
+            clip: c.clip,
+            epsilon: c.epsilon,
+            statistics: RunningStatistics::new(1),
+            returns: HashMap::new(),
+        }
+    }
+
+    /// The scaled rewards of `fragment`, updating the running statistics.
+    pub fn scale_fragment(&mut self, fragment: &Fragment) -> Vec<f64> {
+        if !self.enabled {
+            return fragment.rewards.iter().map(|&r| f64::from(r)).collect();
+        }
+        let g = self.returns.entry(fragment.env_id).or_insert(0.0);
+        let mut out = Vec::with_capacity(fragment.len());
+        for t in 0..fragment.len() {
+            let r = f64::from(fragment.rewards[t]);
+            *g = self.discount * *g + r;
+            self.statistics.update_scalar(*g);
+            let scaled = r / (self.statistics.var[0] + self.epsilon).sqrt();
+            out.push(scaled.clamp(-self.clip, self.clip));
+            if fragment.terminated[t] || fragment.truncated[t] {
+                *g = 0.0;
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,175 @@
+//! One PPO update: epochs of shuffled minibatches over one iteration's samples
+//! (PPO paper, Algorithm 1), each minibatch a short visible block per detail.
+
+use grasp_protocol::config::PpoConfig;
+use rand::seq::SliceRandom;
+use rand::Rng;
+use tch::{Kind, Tensor};
+
+use super::adam::{clip_grad_norm, global_grad_norm, zero_grad, Adam};
+use super::loss::{clipped_surrogate_loss, value_loss};
+use crate::model::{gaussian_entropy, gaussian_log_prob, ActorCritic};
+
+/// One iteration's training data, flattened over fragments.
+#[derive(Debug)]
+pub struct PpoBatch {
+    /// Normalised observations `[n, observation_dim]`.
+    pub observations: Tensor,
+    /// The sampled (unclipped) actions `[n, action_dim]`.
+    pub actions: Tensor,
+    /// log π_old(a|s) as the actor computed it when it sampled `[n]`.
+    pub old_log_probs: Tensor,
+    /// GAE advantages `[n]` (not yet normalised).
+    pub advantages: Tensor,
+    /// Value targets R = Â + V_old `[n]`.
+    pub returns: Tensor,
+    /// V_old(s) at collection `[n]` (for value clipping).
+    pub old_values: Tensor,
+}
+
+impl PpoBatch {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.old_log_probs.size()[0] as usize
+    }
+
+    /// True when there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Diagnostics of one update, averaged over every minibatch of every epoch
+/// (not just the last one).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct UpdateStats {
+    /// The clipped surrogate loss.
+    pub policy_loss: f64,
+    /// The value loss (MSE, scaled-return units squared).
+    pub value_loss: f64,
+    /// Mean entropy of the policy (nats).
+    pub entropy: f64,
+    /// Approximate KL(π_old ‖ π_θ), the k3 estimator mean((r − 1) − ln r).
+    pub approx_kl: f64,
+    /// Fraction of samples whose ratio left [1 − ε, 1 + ε].
+    pub clip_fraction: f64,
+    /// Global gradient norm before clipping.
+    pub grad_norm: f64,
+    /// Minibatch steps taken.
+    pub minibatches: u64,
+}
+
+/// Runs `epochs_per_iteration` epochs of shuffled minibatches on `batch`,
+/// stepping `adam` with step size `step_size`.
+pub fn ppo_update(
+    model: &ActorCritic,
+    adam: &mut Adam,
+    batch: &PpoBatch,
+    config: &PpoConfig,
+    step_size: f64,
+    rng: &mut impl Rng,
+) -> UpdateStats {
+    let n = batch.len();
+    let minibatch = (config.minibatch_size as usize).min(n).max(1);
+    let params = model.parameters();
+    let mut sums = UpdateStats::default();
+    let mut indices: Vec<i64> = (0..n as i64).collect();
+    for _epoch in 0..config.epochs_per_iteration {
+        // Shuffled minibatches: a new permutation every epoch.
+        indices.shuffle(rng);
+        for chunk in indices.chunks(minibatch) {
+            let idx = Tensor::from_slice(chunk);
+            let obs = batch.observations.index_select(0, &idx);
+            let actions = batch.actions.index_select(0, &idx);
+            let old_log_probs = batch.old_log_probs.index_select(0, &idx);
+            let returns = batch.returns.index_select(0, &idx);
+            let old_values = batch.old_values.index_select(0, &idx);
+            let mut advantages = batch.advantages.index_select(0, &idx);
+
+            // The probability ratio r = π_θ(a|s) / π_old(a|s), through logs.
+            let (mean, log_std) = model.policy_forward(&obs);
+            let new_log_probs = gaussian_log_prob(&mean, &log_std, &actions);
+            let log_ratio = &new_log_probs - &old_log_probs;
+            let ratio = log_ratio.exp();
+
+            // Diagnostics: approximate KL (k3) and clip fraction.
+            let (approx_kl, clip_fraction) = tch::no_grad(|| {
+                let kl = ((&ratio - 1.0) - &log_ratio).mean(Kind::Float);
+                let clipped = (&ratio - 1.0).abs().gt(config.clip_epsilon).to_kind(Kind::Float).mean(Kind::Float);
+                (f64::try_from(kl).unwrap_or(f64::NAN), f64::try_from(clipped).unwrap_or(f64::NAN))
+            });
+
+            // Advantage normalisation, per minibatch.
+            if config.normalise_advantages && chunk.len() > 1 {
+                advantages = (&advantages - advantages.mean(Kind::Float)) / (advantages.std(true) + 1e-8);
+            }
+
+            // The clipped surrogate.
+            let policy_loss = clipped_surrogate_loss(&ratio, &advantages, config.clip_epsilon);
+
+            // The value loss, MSE, optionally clipped around the old values.
+            let values = model.value_forward(&obs);
+            let value_clip = config.clip_value_loss.then_some(config.value_clip_epsilon);
+            let v_loss = value_loss(&values, &returns, &old_values, value_clip);
+
+            // The entropy bonus.
+            let entropy = gaussian_entropy(&log_std).mean(Kind::Float);
+
+            let loss = &policy_loss - config.entropy_coefficient * &entropy + config.value_loss_coefficient * &v_loss;
+
+            zero_grad(&params);
+            loss.backward();
+            // Global gradient-norm clipping over both networks.
+            let grad_norm = global_grad_norm(&params);
+            if config.clip_gradient_norm {
+                clip_grad_norm(&params, grad_norm, config.max_gradient_norm);
+            }
+            adam.step(&params, step_size);
+
+            sums.policy_loss += f64::try_from(&policy_loss).unwrap_or(f64::NAN);
+            sums.value_loss += f64::try_from(&v_loss).unwrap_or(f64::NAN);
+            sums.entropy += f64::try_from(&entropy).unwrap_or(f64::NAN);
+            sums.approx_kl += approx_kl;
+            sums.clip_fraction += clip_fraction;
+            sums.grad_norm += grad_norm;
+            sums.minibatches += 1;
+        }
+    }
+    let k = sums.minibatches.max(1) as f64;
+    UpdateStats {
+        policy_loss: sums.policy_loss / k,
+        value_loss: sums.value_loss / k,
+        entropy: sums.entropy / k,
+        approx_kl: sums.approx_kl / k,
+        clip_fraction: sums.clip_fraction / k,
+        grad_norm: sums.grad_norm / k,
+        minibatches: sums.minibatches,
+    }
+}
+
+/// The step size of `iteration` (1-based): `step_size`, or with annealing
+/// `step_size · (1 − (iteration − 1) / total_iterations)`.
+pub fn step_size_at(config: &PpoConfig, iteration: u64) -> f64 {
+    if config.anneal_step_size {
+        let frac = 1.0 - (iteration.saturating_sub(1) as f64) / config.total_iterations as f64;
+        config.step_size * frac.max(0.0)
+    } else {
+        config.step_size
+    }
+}
+
+/// Explained variance 1 − Var(R − V) / Var(R) of the value predictions
+/// (1 = perfect, 0 = no better than a constant, NaN when Var(R) = 0).
+pub fn explained_variance(values: &[f64], returns: &[f64]) -> f64 {
+    let var = |x: &mut dyn Iterator<Item = f64>| {
+        let v: Vec<f64> = x.collect();
+        let n = v.len().max(1) as f64;
+        let m = v.iter().sum::<f64>() / n;
+        v.iter().map(|a| (a - m) * (a - m)).sum::<f64>() / n
+    };
+    let var_r = var(&mut returns.iter().copied());
+    if var_r == 0.0 {
+        return f64::NAN;
+    }
+    1.0 - var(&mut returns.iter().zip(values).map(|(r, v)| r - v)) / var_r
+}

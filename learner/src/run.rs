@@ -1,0 +1,135 @@
+//! A training run and its artefacts in a run directory:
+//! `metrics.jsonl` (one line per iteration), `checkpoints/` (last K + best),
+//! `plots/` (PNG, redrawn every `ppo.run.plot_every_iterations`).
+
+use std::path::{Path, PathBuf};
+
+use grasp_protocol::config::Config;
+
+use crate::checkpoint::{self, CheckpointLoadError, CheckpointSaveError};
+use crate::metrics::{self, IterationMetrics, MetricsError};
+use crate::plots::{self, PlotError};
+use crate::rollout::{RolloutSource, SourceError};
+use crate::trainer::{set_torch_threads, IterationError, Learner};
+
+/// A training run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// The run directory cannot be used.
+    #[error("{path}: {message}")]
+    RunDir {
+        /// The directory.
+        path: PathBuf,
+        /// Why, and the fix.
+        message: String,
+    },
+    /// Resuming failed.
+    #[error("cannot resume: {0}")]
+    Resume(#[from] CheckpointLoadError),
+    /// An iteration failed.
+    #[error("iteration {iteration}: {source}")]
+    Iteration {
+        /// The iteration that failed.
+        iteration: u64,
+        /// Why.
+        #[source]
+        source: IterationError,
+    },
+    /// The source refused the first policy.
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    /// Writing a checkpoint failed.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointSaveError),
+    /// Reading or writing the metrics failed.
+    #[error(transparent)]
+    Metrics(#[from] MetricsError),
+    /// Drawing a plot failed.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+}
+
+/// The files of a run directory.
+#[derive(Debug, Clone)]
+pub struct RunDir {
+    /// The directory itself.
+    pub root: PathBuf,
+}
+
+impl RunDir {
+    /// `root/metrics.jsonl`.
+    pub fn metrics(&self) -> PathBuf {
+        self.root.join("metrics.jsonl")
+    }
+    /// `root/checkpoints`.
+    pub fn checkpoints(&self) -> PathBuf {
+        self.root.join("checkpoints")
+    }
+    /// `root/plots`.
+    pub fn plots(&self) -> PathBuf {
+        self.root.join("plots")
+    }
+}
+
+/// What a finished run reports.
+#[derive(Debug)]
+pub struct RunSummary {
+    /// The learner at the end.
+    pub learner: Learner,
+    /// Every iteration's metrics (including those before a resume).
+    pub history: Vec<IterationMetrics>,
+}
+
+/// Trains until `ppo.total_iterations`, fresh or (`resume`) from the newest
+/// checkpoint in `run_dir`. `on_iteration` sees every iteration's metrics.
+pub fn train(
+    config: &Config,
+    run_dir: &Path,
+    resume: bool,
+    source: &mut dyn RolloutSource,
+    mut on_iteration: impl FnMut(&IterationMetrics),
+) -> Result<RunSummary, TrainError> {
+    set_torch_threads(config);
+    let dir = RunDir { root: run_dir.to_owned() };
+    let run_dir_error = |message: String| TrainError::RunDir { path: run_dir.to_owned(), message };
+    std::fs::create_dir_all(dir.checkpoints()).map_err(|e| run_dir_error(format!("cannot create it: {e}")))?;
+    let (mut learner, mut history) = if resume {
+        let latest = checkpoint::latest(&dir.checkpoints())?;
+        let learner = checkpoint::load(&latest, config)?;
+        // Iterations after the checkpoint are redone: drop their records.
+        let mut history = metrics::read_all(&dir.metrics())?;
+        history.retain(|m| m.iteration <= learner.iteration);
+        metrics::rewrite(&dir.metrics(), &history)?;
+        tracing::info!(checkpoint = %latest.display(), iteration = learner.iteration, "resuming");
+        (learner, history)
+    } else {
+        if !checkpoint::list(&dir.checkpoints()).is_empty() || dir.metrics().exists() {
+            return Err(run_dir_error(
+                "already holds a run (metrics.jsonl or checkpoints); pass --resume to continue it, or use a new directory"
+                    .into(),
+            ));
+        }
+        (Learner::new(config), Vec::new())
+    };
+    source.publish_policy(&learner.snapshot())?;
+    let run = &config.ppo.run;
+    while learner.iteration < config.ppo.total_iterations {
+        let m = learner
+            .iterate(source)
+            .map_err(|source| TrainError::Iteration { iteration: learner.iteration + 1, source })?;
+        metrics::append(&dir.metrics(), &m)?;
+        on_iteration(&m);
+        let last = learner.iteration == config.ppo.total_iterations;
+        if last || learner.iteration % run.checkpoint_every_iterations == 0 {
+            checkpoint::save(&learner, &dir.checkpoints(), m.charts.episode_return_mean)?;
+            checkpoint::prune(&dir.checkpoints(), run.keep_last_checkpoints as usize).map_err(|e| {
+                run_dir_error(format!("cannot delete old checkpoints in {}: {e}", dir.checkpoints().display()))
+            })?;
+        }
+        history.push(m);
+        if last || learner.iteration % run.plot_every_iterations == 0 {
+            plots::draw_all(&history, &dir.plots())?;
+        }
+    }
+    Ok(RunSummary { learner, history })
+}

@@ -1,0 +1,277 @@
+//! The learner's state and one training iteration:
+//! collect → normalise → values → scaled rewards → GAE → PPO update →
+//! update the observation statistics → publish the new policy.
+
+use std::time::Instant;
+
+use grasp_protocol::config::{Config, ACTION_DIM};
+use grasp_protocol::policy::{PolicyLayout, PolicySnapshot};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use tch::{Kind, Tensor};
+
+use crate::init::{init_mlp, InitScheme};
+use crate::metrics::{Charts, IterationMetrics, Losses, Timing};
+use crate::model::ActorCritic;
+use crate::normalise::{ObservationNormalisation, RewardScaler};
+use crate::ppo::adam::Adam;
+use crate::ppo::gae::{gae, GaeInputs};
+use crate::ppo::update::{explained_variance, ppo_update, step_size_at, PpoBatch};
+use crate::rollout::{FragmentError, RolloutBatch, RolloutSource, SourceError};
+
+/// A training iteration failed.
+#[derive(Debug, thiserror::Error)]
+pub enum IterationError {
+    /// The source failed.
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    /// The source delivered a broken fragment.
+    #[error("the rollout source delivered a bad fragment: {0}")]
+    Fragment(#[from] FragmentError),
+    /// The source delivered nothing.
+    #[error("the rollout source delivered an empty batch")]
+    Empty,
+}
+
+/// Everything the learner trains and keeps.
+#[derive(Debug)]
+pub struct Learner {
+    /// The whole config (checkpoints record it).
+    pub config: Config,
+    /// Policy and value networks.
+    pub model: ActorCritic,
+    /// The optimiser's state.
+    pub adam: Adam,
+    /// Observation statistics (shipped with the weights).
+    pub observation_normalisation: ObservationNormalisation,
+    /// Reward scaling.
+    pub reward_scaler: RewardScaler,
+    /// Iterations completed.
+    pub iteration: u64,
+    /// Version of the current weights: +1 per update.
+    pub policy_version: u64,
+    /// Environment steps trained on.
+    pub env_steps: u64,
+}
+
+/// Sets libtorch's thread count from `ppo.torch_threads`.
+pub fn set_torch_threads(config: &Config) {
+    tch::set_num_threads(config.ppo.torch_threads as i32);
+}
+
+impl Learner {
+    /// Fresh networks, initialised from `ppo.seed`.
+    pub fn new(config: &Config) -> Self {
+        let ppo = &config.ppo;
+        let observation_dim = config.observation.preset.dim();
+        let policy_layout = ppo.policy_layout(observation_dim);
+        let value_layout = ppo.value_layout(observation_dim);
+        let mut rng = ChaCha8Rng::seed_from_u64(ppo.seed);
+        let scheme = |output_gain| {
+            if ppo.initialisation.orthogonal {
+                InitScheme::Orthogonal { hidden_gain: ppo.initialisation.hidden_gain, output_gain }
+            } else {
+                InitScheme::TorchDefault
+            }
+        };
+        let mut policy = vec![0.0f32; policy_layout.param_count()];
+        let mlp = policy_layout.mlp();
+        let mlp_len = mlp.param_count();
+        init_mlp(&mlp, scheme(ppo.initialisation.policy_output_gain), &mut rng, &mut policy[..mlp_len]);
+        let initial_log_std = ppo.policy_network.initial_log_std as f32;
+        match policy_layout.log_std_offset() {
+            // The state-independent log-std vector starts at initial_log_std.
+            Some(offset) => policy[offset..offset + ACTION_DIM].fill(initial_log_std),
+            // A network head starts near it: its bias is initial_log_std.
+            None => {
+                let last = *mlp.layers().last().expect("an MLP has a layer");
+                policy[last.bias_offset + ACTION_DIM..last.bias_offset + 2 * ACTION_DIM].fill(initial_log_std);
+            }
+        }
+        let mut value = vec![0.0f32; value_layout.param_count()];
+        init_mlp(&value_layout, scheme(ppo.initialisation.value_output_gain), &mut rng, &mut value);
+        let model = ActorCritic::from_flat(policy_layout, value_layout, &policy, &value);
+        let adam = Adam::new(&model.parameters(), ppo.adam_beta1, ppo.adam_beta2, ppo.adam_epsilon);
+        Self {
+            config: config.clone(),
+            observation_normalisation: ObservationNormalisation::new(ppo, observation_dim),
+            reward_scaler: RewardScaler::new(ppo),
+            model,
+            adam,
+            iteration: 0,
+            policy_version: 0,
+            env_steps: 0,
+        }
+    }
+
+    /// The policy layout.
+    pub fn policy_layout(&self) -> &PolicyLayout {
+        &self.model.policy_layout
+    }
+
+    /// The current policy as the actors get it: flat weights, observation
+    /// normaliser and version.
+    pub fn snapshot(&self) -> PolicySnapshot {
+        PolicySnapshot::from_parts(
+            self.model.policy_layout.clone(),
+            self.model.policy_flat(),
+            self.observation_normalisation.normaliser.clone(),
+            self.policy_version,
+        )
+        .expect("the learner's own weights fit its layout")
+    }
+
+    /// One iteration: collects `ppo.samples_per_iteration` steps from
+    /// `source`, updates, and publishes the new policy to it.
+    pub fn iterate(&mut self, source: &mut dyn RolloutSource) -> Result<IterationMetrics, IterationError> {
+        let start = Instant::now();
+        let batch = source.collect(self.config.ppo.samples_per_iteration as usize)?;
+        let collect_s = start.elapsed().as_secs_f64();
+        let update_start = Instant::now();
+        let (charts_partial, losses) = self.train_on(&batch)?;
+        let update_s = update_start.elapsed().as_secs_f64();
+        source.publish_policy(&self.snapshot())?;
+        let iteration_s = start.elapsed().as_secs_f64();
+        let samples = batch.len() as u64;
+        let episodes = &batch.episodes;
+        let k = episodes.len() as f64;
+        let mean = |f: &dyn Fn(&crate::rollout::EpisodeSummary) -> f64| {
+            (!episodes.is_empty()).then(|| episodes.iter().map(f).sum::<f64>() / k)
+        };
+        Ok(IterationMetrics {
+            iteration: self.iteration,
+            policy_version: self.policy_version,
+            env_steps: self.env_steps,
+            samples,
+            charts: Charts {
+                episodes: episodes.len() as u64,
+                episode_return_mean: mean(&|e| e.raw_return),
+                episode_length_mean: mean(&|e| e.length as f64),
+                success_rate: mean(&|e| f64::from(u8::from(e.success))),
+                ..charts_partial
+            },
+            losses,
+            time: Timing { collect_s, update_s, iteration_s, samples_per_s: samples as f64 / iteration_s.max(1e-12) },
+        })
+    }
+
+    /// The learner's side of an iteration on an already collected batch:
+    /// everything but collection and publication.
+    pub fn train_on(&mut self, batch: &RolloutBatch) -> Result<(Charts, Losses), IterationError> {
+        let observation_dim = self.model.policy_layout.observation_dim;
+        let action_dim = self.model.policy_layout.action_dim;
+        if batch.is_empty() {
+            return Err(IterationError::Empty);
+        }
+        for f in &batch.fragments {
+            f.check(observation_dim, action_dim)?;
+        }
+        let ppo = self.config.ppo.clone();
+        let n = batch.len();
+
+        // Flatten; normalise observations with the statistics the actors had
+        // (those shipped with the current version). The statistics are
+        // updated only after the update, so the stored log-probabilities and
+        // the learner's ratio see the same inputs.
+        let mut raw = Vec::with_capacity(n * observation_dim);
+        let mut boot_raw = Vec::new();
+        for f in &batch.fragments {
+            raw.extend_from_slice(&f.observations);
+            for b in &f.bootstraps {
+                boot_raw.extend_from_slice(&b.observation);
+            }
+        }
+        let mut normalised = raw.clone();
+        self.observation_normalisation.normalise_rows(&mut normalised);
+        let mut boot_normalised = boot_raw;
+        self.observation_normalisation.normalise_rows(&mut boot_normalised);
+        let n_boot = boot_normalised.len() / observation_dim.max(1);
+
+        // V(s_t) for every step and V(s') for every bootstrap observation, one pass.
+        let all_obs = Tensor::from_slice(&[normalised.as_slice(), boot_normalised.as_slice()].concat())
+            .view([(n + n_boot) as i64, observation_dim as i64]);
+        let all_values: Vec<f32> = tch::no_grad(|| crate::model::flat(&self.model.value_forward(&all_obs)));
+        let (values, boot_values) = all_values.split_at(n);
+
+        // Scaled rewards and GAE per fragment.
+        let mut advantages = Vec::with_capacity(n);
+        let mut returns = Vec::with_capacity(n);
+        let mut old_values = Vec::with_capacity(n);
+        let (mut offset, mut boot_offset) = (0usize, 0usize);
+        let mut lag_sum = 0u64;
+        let mut lag_max = 0u64;
+        for f in &batch.fragments {
+            let t_len = f.len();
+            let v: Vec<f64> = values[offset..offset + t_len].iter().map(|&x| f64::from(x)).collect();
+            let rewards = self.reward_scaler.scale_fragment(f);
+            let mut next_values = vec![0.0f64; t_len];
+            let mut cut = vec![false; t_len];
+            let mut boots = f.bootstraps.iter().peekable();
+            for t in 0..t_len {
+                cut[t] = f.terminated[t] || f.truncated[t] || t + 1 == t_len;
+                if boots.peek().is_some_and(|b| b.step == t) {
+                    boots.next();
+                    next_values[t] = f64::from(boot_values[boot_offset]);
+                    boot_offset += 1;
+                } else if !cut[t] {
+                    next_values[t] = v[t + 1];
+                }
+                let lag = self.policy_version.saturating_sub(f.policy_versions[t]);
+                lag_sum += lag;
+                lag_max = lag_max.max(lag);
+            }
+            let out = gae(
+                GaeInputs {
+                    rewards: &rewards,
+                    values: &v,
+                    next_values: &next_values,
+                    terminated: &f.terminated,
+                    cut: &cut,
+                },
+                ppo.discount,
+                ppo.gae_lambda,
+            );
+            advantages.extend(out.advantages);
+            returns.extend(out.returns);
+            old_values.extend(v);
+            offset += t_len;
+        }
+        let ev = explained_variance(&old_values, &returns);
+
+        let to_tensor = |v: &[f64]| Tensor::from_slice(v).to_kind(Kind::Float);
+        let actions: Vec<f32> = batch.fragments.iter().flat_map(|f| f.actions.iter().copied()).collect();
+        let log_probs: Vec<f32> = batch.fragments.iter().flat_map(|f| f.log_probs.iter().copied()).collect();
+        let ppo_batch = PpoBatch {
+            observations: Tensor::from_slice(&normalised).view([n as i64, observation_dim as i64]),
+            actions: Tensor::from_slice(&actions).view([n as i64, action_dim as i64]),
+            old_log_probs: Tensor::from_slice(&log_probs),
+            advantages: to_tensor(&advantages),
+            returns: to_tensor(&returns),
+            old_values: to_tensor(&old_values),
+        };
+
+        // The update, with this iteration's step size and its own shuffle stream.
+        let iteration = self.iteration + 1;
+        let step_size = step_size_at(&ppo, iteration);
+        let mut rng = ChaCha8Rng::seed_from_u64(ppo.seed);
+        rng.set_stream(iteration);
+        let stats = ppo_update(&self.model, &mut self.adam, &ppo_batch, &ppo, step_size, &mut rng);
+
+        // Now the observation statistics take in this batch; they ship with
+        // the new weights.
+        self.observation_normalisation.update(&raw);
+        self.iteration = iteration;
+        self.policy_version += 1;
+        self.env_steps += n as u64;
+        let charts = Charts {
+            episodes: 0,
+            episode_return_mean: None,
+            episode_length_mean: None,
+            success_rate: None,
+            step_size,
+            policy_lag_mean: lag_sum as f64 / n as f64,
+            policy_lag_max: lag_max,
+        };
+        Ok((charts, Losses::new(&stats, ev)))
+    }
+}
