@@ -58,3 +58,179 @@ pub fn wait_with_watchdog(mut child: Child, limit: Duration) -> Output {
         }
     }
 }
+
+/// Writes a copy of `assets/config/report.toml` into `dir` with the
+/// `key = value` lines named in `replacements` replaced (the first line
+/// starting with `key =`), and `scene.robot_urdf` made absolute. Returns
+/// its path.
+pub fn write_test_config(dir: &std::path::Path, replacements: &[(&str, &str)]) -> PathBuf {
+    let original = config_path("report.toml");
+    let text = std::fs::read_to_string(&original).expect("report.toml is readable");
+    let mut done = vec![false; replacements.len()];
+    let mut out = String::new();
+    for line in text.lines() {
+        let key = line.split('=').next().unwrap_or("").trim();
+        let mut written = false;
+        if key == "robot_urdf" {
+            let value = line.split('=').nth(1).expect("robot_urdf has a value").trim().trim_matches('"');
+            let absolute = config_path("").join(value);
+            out.push_str(&format!("robot_urdf = {:?}\n", absolute.display().to_string()));
+            written = true;
+        }
+        for (i, (k, v)) in replacements.iter().enumerate() {
+            if !done[i] && !written && key == *k {
+                out.push_str(&format!("{k} = {v}\n"));
+                done[i] = true;
+                written = true;
+            }
+        }
+        if !written {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    for (i, (k, _)) in replacements.iter().enumerate() {
+        assert!(done[i], "write_test_config: no line `{k} = ...` in report.toml");
+    }
+    let path = dir.join("config.toml");
+    std::fs::write(&path, out).expect("the test config can be written");
+    path
+}
+
+/// A run id (and so an iceoryx2 prefix) no other test or test process uses.
+pub fn unique_run_id(name: &str) -> String {
+    let nanos =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.subsec_nanos()).unwrap_or(0);
+    format!("{name}-{}-{nanos:x}", std::process::id())
+}
+
+/// A child process that prints one JSON object per line on stdout; a
+/// thread reads them, another collects stderr. Killed on drop.
+pub struct JsonPeer {
+    name: String,
+    child: Child,
+    lines: std::sync::mpsc::Receiver<serde_json::Value>,
+    stderr: std::sync::Arc<std::sync::Mutex<String>>,
+}
+
+impl JsonPeer {
+    /// Starts `command` (stdin, stdout and stderr piped); `name` labels it in failures.
+    pub fn spawn(name: &str, command: &mut Command) -> Self {
+        use std::io::{BufRead, Read};
+        use std::process::Stdio;
+        let mut child = command
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("{name}: cannot start: {e}"));
+        let stdout = child.stdout.take().expect("stdout is piped");
+        let (tx, lines) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stdout).lines().map_while(Result::ok) {
+                if let Ok(v) = serde_json::from_str(&line) {
+                    if tx.send(v).is_err() {
+                        break;
+                    }
+                }
+            }
+        });
+        let mut err = child.stderr.take().expect("stderr is piped");
+        let stderr = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
+        let sink = stderr.clone();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            while let Ok(n) = err.read(&mut buf) {
+                if n == 0 {
+                    break;
+                }
+                sink.lock().expect("stderr lock").push_str(&String::from_utf8_lossy(&buf[..n]));
+            }
+        });
+        Self { name: name.to_owned(), child, lines, stderr }
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// What the process wrote on stderr so far.
+    pub fn stderr(&self) -> String {
+        self.stderr.lock().expect("stderr lock").clone()
+    }
+
+    /// The next line whose `"event"` is `event` (earlier lines are
+    /// skipped). Watchdog: panics if none comes within `limit`.
+    pub fn next_event(&mut self, event: &str, limit: Duration) -> serde_json::Value {
+        self.next_matching(limit, &format!("event {event:?}"), |v| v["event"] == event)
+    }
+
+    /// The next line satisfying `accept`. Watchdog: panics if none comes within `limit`.
+    pub fn next_matching(
+        &mut self,
+        limit: Duration,
+        what: &str,
+        mut accept: impl FnMut(&serde_json::Value) -> bool,
+    ) -> serde_json::Value {
+        let deadline = Instant::now() + limit;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(v) if accept(&v) => return v,
+                Ok(_) => continue,
+                Err(_) => {
+                    let _ = self.child.kill();
+                    let _ = self.child.wait();
+                    panic!("watchdog: {} gave no {what} within {limit:?}\nstderr:\n{}", self.name, self.stderr());
+                }
+            }
+        }
+    }
+
+    /// Writes `line` to the process's stdin.
+    pub fn say(&mut self, line: &str) {
+        use std::io::Write;
+        let stdin = self.child.stdin.as_mut().expect("stdin is piped");
+        writeln!(stdin, "{line}").unwrap_or_else(|e| panic!("{}: cannot write to stdin: {e}", self.name));
+        stdin.flush().expect("stdin flushes");
+    }
+
+    /// `kill -9`, then reaps it (an unreaped zombie would still count as alive).
+    pub fn kill9(&mut self) {
+        self.child.kill().unwrap_or_else(|e| panic!("{}: cannot kill: {e}", self.name));
+        self.child.wait().expect("the killed process can be reaped");
+    }
+
+    /// Waits for the exit (watchdog: killed and panics after `limit`);
+    /// returns the exit code (`None` if killed by a signal).
+    pub fn wait(&mut self, limit: Duration) -> Option<i32> {
+        let start = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().expect("the child can be waited on") {
+                return status.code();
+            }
+            if start.elapsed() > limit {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                panic!("watchdog: {} ran longer than {limit:?}\nstderr:\n{}", self.name, self.stderr());
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for JsonPeer {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Starts `ipc-peer --config <config> --run <run> <args>` (the transport
+/// tests' peer program, `tests/src/bin/ipc-peer.rs`).
+pub fn ipc_peer(name: &str, config: &std::path::Path, run: &str, args: &[&str]) -> JsonPeer {
+    JsonPeer::spawn(name, Command::new(binary("ipc-peer")).arg("--config").arg(config).arg("--run").arg(run).args(args))
+}

@@ -373,6 +373,26 @@ impl LearnerPort {
         }
     }
 
+    /// Serves actors that joined since the last call (they get the newest
+    /// weights and control history) and removes dead processes' resources
+    /// when due. Non-blocking. [`wait`](Self::wait) and
+    /// [`receive`](Self::receive) do this too; a learner busy elsewhere
+    /// (a long PPO update) should call it every
+    /// `transport.cleanup_interval_ms` or so, since iceoryx2 hands a late
+    /// subscriber its history only when the publisher acts.
+    pub fn poll(&mut self) {
+        if self.cleaner.run_if_due() > 0 {
+            self.serve_late_joiners();
+        }
+        self.handle_events();
+    }
+
+    /// Subscribers of the weights (actors and others; a crashed one counts
+    /// until it is cleaned).
+    pub fn weights_subscribers(&self) -> usize {
+        self._weights_service.dynamic_config().number_of_subscribers()
+    }
+
     /// Handles pending wake-ups without blocking (joins).
     fn handle_events(&mut self) {
         let mut joined = false;
@@ -384,8 +404,9 @@ impl LearnerPort {
         }
     }
 
-    /// Delivers the weights and control history to new subscribers now.
-    fn serve_late_joiners(&self) {
+    /// Delivers the newest weights and control message to subscribers that
+    /// connected since the last send, now, and wakes the actors.
+    pub fn serve_late_joiners(&self) {
         if let Err(e) = self.weights.update_connections() {
             tracing::warn!(error = ?e, "connecting new weights subscribers failed");
         }

@@ -19,11 +19,12 @@
 //! [`BatchHeader::observation_dim`] are zero.
 
 use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
 
 use crate::config::{ACTION_DIM, MAX_OBSERVATION_DIM};
 
 /// One control step as the actor saw it.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("grasp::Transition")]
 #[repr(C)]
 pub struct Transition {
@@ -70,7 +71,7 @@ impl Transition {
 
 /// Statistics of the episodes that ended inside one batch, so the learner
 /// can log returns without replaying episodes that span batches.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("grasp::EpisodeStats")]
 #[repr(C)]
 pub struct EpisodeStats {
@@ -97,7 +98,7 @@ impl EpisodeStats {
 }
 
 /// The batch's header (the iceoryx2 user header).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("grasp::BatchHeader")]
 #[repr(C)]
 pub struct BatchHeader {

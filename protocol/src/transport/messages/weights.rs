@@ -2,12 +2,13 @@
 //! header) and the flat f32 weights as the slice.
 
 use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
 
 use crate::config::MAX_OBSERVATION_DIM;
 
 /// The running observation normaliser's statistics: the actor normalises
 /// observation `o` as `(o − mean) / sqrt(var + ε)` before the policy sees it.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("grasp::NormaliserStats")]
 #[repr(C)]
 pub struct NormaliserStats {
@@ -20,7 +21,7 @@ pub struct NormaliserStats {
 }
 
 /// The weights message's header (the iceoryx2 user header).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("grasp::WeightsHeader")]
 #[repr(C)]
 pub struct WeightsHeader {

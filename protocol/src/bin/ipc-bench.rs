@@ -1,0 +1,587 @@
+//! `ipc-bench`: latency of the actor–learner transport, iceoryx2 against a
+//! Unix-domain-socket + postcard baseline, with real processes (this binary
+//! starts itself in child roles). Prints one JSON line per number:
+//!
+//! - `ipc_batch_latency_us_p50`, `ipc_batch_latency_us_p99`: a
+//!   `transport.transitions_per_batch` (256) transition batch, from the
+//!   actor's loan through writing it in place, publish and the learner's
+//!   event wake-up to the learner holding it, checked;
+//! - `uds_batch_latency_us_p50`: the same batch written into the actor's
+//!   memory, postcard-encoded, sent over a Unix socket, decoded and checked;
+//! - `ipc_weights_1mib_us_p50`, `uds_weights_1mib_us_p50`: 1 MiB of f32
+//!   weights from the learner to 4 subscribers, until the last of them
+//!   holds them, checked (p50 over versions of the slowest subscriber).
+//!
+//! Both sides of each pair run the same checks ([`check_batch`],
+//! [`check_weights`]). Latencies use `CLOCK_MONOTONIC`, which all processes
+//! share. Each run uses its own iceoryx2 prefix and socket folder.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdout, Command, Stdio};
+use std::time::Duration;
+
+use anyhow::{bail, ensure, Context, Result};
+use clap::{Parser, Subcommand};
+use grasp_protocol::config::{Config, ACTION_DIM};
+use grasp_protocol::transport::cleanup::Cleaner;
+use grasp_protocol::transport::node::iceoryx2_config;
+use grasp_protocol::transport::services::Contract;
+use grasp_protocol::transport::validate::{check_batch, check_weights, BatchRules};
+use grasp_protocol::transport::{
+    monotonic_ns, ActorPort, BatchHeader, Control, LearnerPort, NormaliserStats, RunId, StepEnd, Transition, Wake,
+    WeightsHeader,
+};
+use serde::{Deserialize, Serialize};
+
+/// 1 MiB of f32.
+const WEIGHTS_1MIB: usize = 1024 * 1024 / 4;
+/// Subscribers of the weights benchmark.
+const WEIGHT_SUBSCRIBERS: usize = 4;
+/// Batches measured (after the warm-up ones).
+const BATCHES: usize = 2000;
+const WARMUP_BATCHES: usize = 100;
+/// Pause between batches, so the learner is asleep when each arrives.
+const BATCH_PAUSE: Duration = Duration::from_micros(500);
+/// Weight versions measured.
+const WEIGHT_VERSIONS: usize = 100;
+const WARMUP_VERSIONS: usize = 10;
+const WEIGHTS_PAUSE: Duration = Duration::from_millis(5);
+/// A child that waits longer than this for its peer gives up.
+const PEER_TIMEOUT: Duration = Duration::from_secs(20);
+
+#[derive(Parser)]
+#[command(about = "Latency of grasp's actor-learner transport: iceoryx2 vs. Unix socket + postcard")]
+struct Args {
+    /// The config whose [transport] and [observation] sections are used.
+    #[arg(long, default_value = "assets/config/report.toml")]
+    config: PathBuf,
+    #[command(subcommand)]
+    role: Option<Role>,
+}
+
+#[derive(Subcommand)]
+enum Role {
+    /// (internal) iceoryx2 learner of the batch benchmark.
+    IpcBatchLearner { run: String },
+    /// (internal) iceoryx2 actor of the batch benchmark.
+    IpcBatchActor { run: String },
+    /// (internal) socket learner of the batch benchmark.
+    UdsBatchLearner { socket: PathBuf },
+    /// (internal) socket actor of the batch benchmark.
+    UdsBatchActor { socket: PathBuf },
+    /// (internal) iceoryx2 weights publisher.
+    IpcWeightsLearner { run: String },
+    /// (internal) iceoryx2 weights subscriber.
+    IpcWeightsActor { run: String, actor_id: u32 },
+    /// (internal) socket weights publisher.
+    UdsWeightsLearner { socket: PathBuf },
+    /// (internal) socket weights subscriber.
+    UdsWeightsActor { socket: PathBuf },
+}
+
+/// What a measuring child prints last: latencies, and for weights the
+/// version each belongs to.
+#[derive(Serialize, Deserialize)]
+struct Measured {
+    versions: Vec<u64>,
+    latencies_ns: Vec<u64>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct WireBatch {
+    header: BatchHeader,
+    transitions: Vec<Transition>,
+}
+
+#[derive(Serialize)]
+struct WireWeightsRef<'a> {
+    header: WeightsHeader,
+    weights: &'a [f32],
+}
+
+#[derive(Deserialize)]
+struct WireWeights {
+    header: WeightsHeader,
+    weights: Vec<f32>,
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    grasp_protocol::logging::init(grasp_protocol::logging::LogFormat::Text);
+    let config = Config::load(&args.config)?;
+    match args.role {
+        None => coordinate(&args.config, &config),
+        Some(role) => run_role(role, &config),
+    }
+}
+
+fn run_role(role: Role, config: &Config) -> Result<()> {
+    match role {
+        Role::IpcBatchLearner { run } => ipc_batch_learner(config, &RunId::new(&run)?),
+        Role::IpcBatchActor { run } => ipc_batch_actor(config, &RunId::new(&run)?),
+        Role::UdsBatchLearner { socket } => uds_batch_learner(config, &socket),
+        Role::UdsBatchActor { socket } => uds_batch_actor(config, &socket),
+        Role::IpcWeightsLearner { run } => ipc_weights_learner(config, &RunId::new(&run)?),
+        Role::IpcWeightsActor { run, actor_id } => ipc_weights_actor(config, &RunId::new(&run)?, actor_id),
+        Role::UdsWeightsLearner { socket } => uds_weights_learner(config, &socket),
+        Role::UdsWeightsActor { socket } => uds_weights_actor(config, &socket),
+    }
+}
+
+// ---------------------------------------------------------------- coordinator
+
+/// A started child whose stdout we read line by line.
+struct Peer {
+    child: Child,
+    out: BufReader<ChildStdout>,
+    role: String,
+}
+
+impl Peer {
+    fn start(config_path: &Path, role: &[&str]) -> Result<Self> {
+        let mut child = Command::new(std::env::current_exe()?)
+            .arg("--config")
+            .arg(config_path)
+            .args(role)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .with_context(|| format!("cannot start ipc-bench {}", role.join(" ")))?;
+        let out = BufReader::new(child.stdout.take().expect("stdout is piped"));
+        Ok(Self { child, out, role: role.join(" ") })
+    }
+
+    fn line(&mut self) -> Result<String> {
+        let mut line = String::new();
+        let n = self.out.read_line(&mut line)?;
+        ensure!(n > 0, "ipc-bench {} ended without an answer", self.role);
+        Ok(line.trim().to_owned())
+    }
+
+    fn expect(&mut self, word: &str) -> Result<()> {
+        let line = self.line()?;
+        ensure!(line == word, "ipc-bench {}: expected {word:?}, got {line:?}", self.role);
+        Ok(())
+    }
+
+    fn say(&mut self, word: &str) -> Result<()> {
+        let stdin = self.child.stdin.as_mut().expect("stdin is piped");
+        writeln!(stdin, "{word}")?;
+        stdin.flush()?;
+        Ok(())
+    }
+
+    fn measured(&mut self) -> Result<Measured> {
+        let line = self.line()?;
+        serde_json::from_str(&line).with_context(|| format!("ipc-bench {}: bad result line {line:?}", self.role))
+    }
+
+    fn finish(mut self) -> Result<()> {
+        let status = self.child.wait()?;
+        ensure!(status.success(), "ipc-bench {} failed: {status}", self.role);
+        Ok(())
+    }
+}
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        // Only if still running (an error path): never leave children behind.
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+fn coordinate(config_path: &Path, config: &Config) -> Result<()> {
+    let t = &config.transport;
+    ensure!(
+        t.transitions_per_batch == 256,
+        "{}: transport.transitions_per_batch is {}; the benchmark is defined for 256-transition batches",
+        config_path.display(),
+        t.transitions_per_batch
+    );
+    ensure!(
+        t.max_weights as usize >= WEIGHTS_1MIB,
+        "{}: transport.max_weights = {} is below 1 MiB of f32 ({WEIGHTS_1MIB})",
+        config_path.display(),
+        t.max_weights
+    );
+    ensure!(t.max_actors as usize >= WEIGHT_SUBSCRIBERS, "transport.max_actors must be at least {WEIGHT_SUBSCRIBERS}");
+    let pid = std::process::id();
+    let dir = tempfile::Builder::new().prefix("ipc-bench").tempdir()?;
+    let runs = [RunId::new(&format!("bench{pid}b"))?, RunId::new(&format!("bench{pid}w"))?];
+    let result = measure(config_path, dir.path(), &runs);
+    // Children killed on an error path leave dead nodes under prefixes
+    // nobody reuses: remove them here.
+    for run in &runs {
+        Cleaner::new(iceoryx2_config(t, run), Duration::ZERO).run_now();
+    }
+    result
+}
+
+fn measure(config_path: &Path, dir: &Path, runs: &[RunId; 2]) -> Result<()> {
+    // Batches over iceoryx2.
+    let run = runs[0].to_string();
+    let mut learner = Peer::start(config_path, &["ipc-batch-learner", &run])?;
+    learner.expect("ready")?;
+    let actor = Peer::start(config_path, &["ipc-batch-actor", &run])?;
+    let ipc_batch = learner.measured()?;
+    actor.finish()?;
+    learner.finish()?;
+
+    // Batches over a Unix socket.
+    let socket = dir.join("batch.sock");
+    let socket_arg = socket.to_str().context("socket path is not UTF-8")?;
+    let mut learner = Peer::start(config_path, &["uds-batch-learner", socket_arg])?;
+    learner.expect("ready")?;
+    let actor = Peer::start(config_path, &["uds-batch-actor", socket_arg])?;
+    let uds_batch = learner.measured()?;
+    actor.finish()?;
+    learner.finish()?;
+
+    // Weights over iceoryx2.
+    let run = runs[1].to_string();
+    let mut learner = Peer::start(config_path, &["ipc-weights-learner", &run])?;
+    learner.expect("ready")?;
+    let mut actors = (0..WEIGHT_SUBSCRIBERS)
+        .map(|i| Peer::start(config_path, &["ipc-weights-actor", &run, &i.to_string()]))
+        .collect::<Result<Vec<_>>>()?;
+    for a in &mut actors {
+        a.expect("ready")?;
+    }
+    learner.say("go")?;
+    let ipc_weights = actors.iter_mut().map(Peer::measured).collect::<Result<Vec<_>>>()?;
+    learner.finish()?;
+    for a in actors {
+        a.finish()?;
+    }
+
+    // Weights over Unix sockets.
+    let socket = dir.join("weights.sock");
+    let socket_arg = socket.to_str().context("socket path is not UTF-8")?;
+    let mut learner = Peer::start(config_path, &["uds-weights-learner", socket_arg])?;
+    learner.expect("ready")?;
+    let mut actors = (0..WEIGHT_SUBSCRIBERS)
+        .map(|_| Peer::start(config_path, &["uds-weights-actor", socket_arg]))
+        .collect::<Result<Vec<_>>>()?;
+    let uds_weights = actors.iter_mut().map(Peer::measured).collect::<Result<Vec<_>>>()?;
+    learner.finish()?;
+    for a in actors {
+        a.finish()?;
+    }
+
+    let ipc_w = slowest_per_version(&ipc_weights)?;
+    let uds_w = slowest_per_version(&uds_weights)?;
+    eprintln!(
+        "ipc-bench: {} batches each way, {} weight versions to {WEIGHT_SUBSCRIBERS} subscribers each way",
+        ipc_batch.latencies_ns.len(),
+        ipc_w.len()
+    );
+    emit("ipc_batch_latency_us_p50", percentile_us(&ipc_batch.latencies_ns, 0.50));
+    emit("ipc_batch_latency_us_p99", percentile_us(&ipc_batch.latencies_ns, 0.99));
+    emit("uds_batch_latency_us_p50", percentile_us(&uds_batch.latencies_ns, 0.50));
+    emit("ipc_weights_1mib_us_p50", percentile_us(&ipc_w, 0.50));
+    emit("uds_weights_1mib_us_p50", percentile_us(&uds_w, 0.50));
+    Ok(())
+}
+
+/// For every version all subscribers received, the latest arrival.
+fn slowest_per_version(per_subscriber: &[Measured]) -> Result<Vec<u64>> {
+    let mut slowest = std::collections::BTreeMap::<u64, (usize, u64)>::new();
+    for m in per_subscriber {
+        for (v, l) in m.versions.iter().zip(&m.latencies_ns) {
+            let e = slowest.entry(*v).or_insert((0, 0));
+            e.0 += 1;
+            e.1 = e.1.max(*l);
+        }
+    }
+    let all: Vec<u64> = slowest.values().filter(|(n, _)| *n == per_subscriber.len()).map(|(_, l)| *l).collect();
+    ensure!(
+        all.len() * 10 >= WEIGHT_VERSIONS * 9,
+        "only {} of {WEIGHT_VERSIONS} weight versions reached every subscriber",
+        all.len()
+    );
+    Ok(all)
+}
+
+fn percentile_us(values: &[u64], p: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_unstable();
+    let i = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+    v[i] as f64 / 1000.0
+}
+
+fn emit(name: &str, value_us: f64) {
+    println!("{}", serde_json::json!({"name": name, "value": (value_us * 100.0).round() / 100.0, "unit": "us"}));
+}
+
+fn say(word: &str) {
+    println!("{word}");
+    let _ = std::io::stdout().flush();
+}
+
+fn report(m: &Measured) -> Result<()> {
+    println!("{}", serde_json::to_string(m)?);
+    std::io::stdout().flush()?;
+    Ok(())
+}
+
+fn wait_for_stdin_line() -> Result<()> {
+    let mut line = String::new();
+    std::io::stdin().read_line(&mut line)?;
+    Ok(())
+}
+
+// ---------------------------------------------------------------- batches
+
+/// The steps every batch benchmark writes: deterministic, valid.
+fn steps(config: &Config) -> Vec<(Vec<f32>, [f32; ACTION_DIM], f32, f32)> {
+    let dim = config.observation.preset.dim();
+    (0..config.transport.transitions_per_batch as usize)
+        .map(|i| {
+            let x = i as f32 * 0.01;
+            ((0..dim).map(|j| x + j as f32).collect(), [x.sin(), x.cos()], -1.3 - x, -1.0)
+        })
+        .collect()
+}
+
+fn ipc_batch_learner(config: &Config, run: &RunId) -> Result<()> {
+    let mut port = LearnerPort::connect(config, run)?;
+    port.publish_weights(1, 0, &NormaliserStats::default(), &[0.0; 16])?;
+    say("ready");
+    let mut latencies = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    while latencies.len() < BATCHES + WARMUP_BATCHES {
+        if let Some(batch) = port.receive()? {
+            latencies.push(batch.age_ns());
+            continue;
+        }
+        if port.wait(PEER_TIMEOUT)? != Wake::Events {
+            bail!("no batch for {PEER_TIMEOUT:?} after {} batches", latencies.len());
+        }
+    }
+    ensure!(port.stats().rejected.total() == 0 && port.stats().lost == 0, "batches were lost or rejected");
+    port.send_stop()?;
+    report(&Measured { versions: vec![], latencies_ns: latencies[WARMUP_BATCHES..].to_vec() })
+}
+
+fn ipc_batch_actor(config: &Config, run: &RunId) -> Result<()> {
+    let mut port = ActorPort::connect(config, run, 0)?;
+    let version = wait_for_weights(&mut port)?;
+    let steps = steps(config);
+    let dim = config.observation.preset.dim();
+    for _ in 0..BATCHES + WARMUP_BATCHES {
+        let mut batch = port.begin_batch(version)?;
+        for (obs, action, log_prob, reward) in &steps {
+            batch.push(obs, *action, *log_prob, *reward, StepEnd::Continues)?;
+        }
+        batch.publish(&vec![0.5; dim])?;
+        std::thread::sleep(BATCH_PAUSE);
+    }
+    wait_for_stop(&mut port)
+}
+
+fn wait_for_weights(port: &mut ActorPort) -> Result<u64> {
+    loop {
+        if let Some(w) = port.latest_weights()? {
+            return Ok(w.policy_version());
+        }
+        ensure!(port.wait(PEER_TIMEOUT)? == Wake::Events, "no weights within {PEER_TIMEOUT:?}");
+    }
+}
+
+fn wait_for_stop(port: &mut ActorPort) -> Result<()> {
+    loop {
+        while let Some(c) = port.poll_control()? {
+            if c == Control::Stop {
+                return Ok(());
+            }
+        }
+        let _ = port.latest_weights()?;
+        ensure!(port.wait(PEER_TIMEOUT)? == Wake::Events, "no stop within {PEER_TIMEOUT:?}");
+    }
+}
+
+fn rules(config: &Config) -> BatchRules {
+    let c = Contract::new(config);
+    BatchRules {
+        fingerprint: c.fingerprint,
+        observation_dim: c.observation_dim,
+        transitions_per_batch: c.transport.transitions_per_batch as usize,
+        max_actors: c.transport.max_actors,
+        max_abs_action: c.transport.max_abs_action as f32,
+        max_policy_lag: c.transport.max_policy_lag,
+    }
+}
+
+fn write_frame(stream: &mut UnixStream, bytes: &[u8]) -> Result<()> {
+    stream.write_all(&(bytes.len() as u64).to_le_bytes())?;
+    stream.write_all(bytes)?;
+    Ok(())
+}
+
+fn read_frame(stream: &mut UnixStream, buf: &mut Vec<u8>) -> Result<bool> {
+    let mut len = [0u8; 8];
+    match stream.read_exact(&mut len) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(false),
+        Err(e) => return Err(e.into()),
+    }
+    buf.resize(u64::from_le_bytes(len) as usize, 0);
+    stream.read_exact(buf)?;
+    Ok(true)
+}
+
+fn uds_batch_learner(config: &Config, socket: &Path) -> Result<()> {
+    let listener = UnixListener::bind(socket)?;
+    say("ready");
+    let (mut stream, _) = listener.accept()?;
+    stream.set_read_timeout(Some(PEER_TIMEOUT))?;
+    let rules = rules(config);
+    let mut buf = Vec::new();
+    let mut latencies = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    while read_frame(&mut stream, &mut buf)? {
+        let batch: WireBatch = postcard::from_bytes(&buf)?;
+        if let Err(reject) = check_batch(&batch.header, &batch.transitions, &rules, Some(1)) {
+            bail!("socket batch rejected: {reject}");
+        }
+        latencies.push(monotonic_ns() - batch.header.loan_time_ns);
+    }
+    ensure!(latencies.len() == BATCHES + WARMUP_BATCHES, "only {} batches arrived", latencies.len());
+    report(&Measured { versions: vec![], latencies_ns: latencies[WARMUP_BATCHES..].to_vec() })
+}
+
+fn uds_batch_actor(config: &Config, socket: &Path) -> Result<()> {
+    let mut stream = UnixStream::connect(socket)?;
+    let c = Contract::new(config);
+    let steps = steps(config);
+    let mut batch = WireBatch { header: BatchHeader::default(), transitions: Vec::with_capacity(steps.len()) };
+    let mut buf = Vec::new();
+    for sequence in 0..(BATCHES + WARMUP_BATCHES) as u64 {
+        let loan_time_ns = monotonic_ns();
+        batch.transitions.clear();
+        for (obs, action, log_prob, reward) in &steps {
+            let mut t = Transition { action: *action, log_prob: *log_prob, reward: *reward, ..Transition::ZERO };
+            t.observation[..obs.len()].copy_from_slice(obs);
+            batch.transitions.push(t);
+        }
+        let mut final_observation = [0.0; grasp_protocol::config::MAX_OBSERVATION_DIM];
+        final_observation[..c.observation_dim].fill(0.5);
+        batch.header = BatchHeader {
+            fingerprint: c.fingerprint,
+            actor_id: 0,
+            observation_dim: c.observation_dim as u32,
+            sequence,
+            policy_version: 1,
+            transitions: steps.len() as u32,
+            final_observation,
+            loan_time_ns,
+            ..Default::default()
+        };
+        buf.clear();
+        buf = postcard::to_extend(&batch, buf)?;
+        write_frame(&mut stream, &buf)?;
+        std::thread::sleep(BATCH_PAUSE);
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------- weights
+
+fn weights(version: u64) -> Vec<f32> {
+    (0..WEIGHTS_1MIB).map(|i| ((i as u64 + version) % 1000) as f32 * 1e-3).collect()
+}
+
+fn ipc_weights_learner(config: &Config, run: &RunId) -> Result<()> {
+    let mut port = LearnerPort::connect(config, run)?;
+    let w = weights(0);
+    port.publish_weights(1, 7, &NormaliserStats::default(), &w)?;
+    say("ready");
+    // Serve the joining subscribers (the publisher must act for a late
+    // subscriber to get the history), then wait for the start signal.
+    while port.weights_subscribers() < WEIGHT_SUBSCRIBERS {
+        port.wait(Duration::from_millis(10))?;
+    }
+    port.serve_late_joiners();
+    wait_for_stdin_line()?;
+    for v in 0..(WARMUP_VERSIONS + WEIGHT_VERSIONS) as u64 {
+        // The weights are in the learner's memory; publishing copies them in.
+        port.publish_weights(v + 2, 7, &NormaliserStats::default(), &w)?;
+        std::thread::sleep(WEIGHTS_PAUSE);
+    }
+    port.send_stop()?;
+    Ok(())
+}
+
+fn ipc_weights_actor(config: &Config, run: &RunId, actor_id: u32) -> Result<()> {
+    let mut port = ActorPort::connect(config, run, actor_id)?;
+    wait_for_weights(&mut port)?;
+    say("ready");
+    let mut m = Measured { versions: vec![], latencies_ns: vec![] };
+    loop {
+        if let Some(w) = port.latest_weights()? {
+            let latency = monotonic_ns() - w.header().loan_time_ns;
+            if w.policy_version() >= 2 + WARMUP_VERSIONS as u64 {
+                m.versions.push(w.policy_version());
+                m.latencies_ns.push(latency);
+            }
+        }
+        if port.poll_control()? == Some(Control::Stop) {
+            break;
+        }
+        ensure!(port.wait(PEER_TIMEOUT)? == Wake::Events, "no weights within {PEER_TIMEOUT:?}");
+    }
+    report(&m)
+}
+
+fn uds_weights_learner(config: &Config, socket: &Path) -> Result<()> {
+    let c = Contract::new(config);
+    let listener = UnixListener::bind(socket)?;
+    say("ready");
+    let mut streams =
+        (0..WEIGHT_SUBSCRIBERS).map(|_| listener.accept().map(|(s, _)| s)).collect::<Result<Vec<_>, _>>()?;
+    let w = weights(0);
+    let mut buf = Vec::new();
+    for v in 0..(WARMUP_VERSIONS + WEIGHT_VERSIONS) as u64 {
+        let header = WeightsHeader {
+            fingerprint: c.fingerprint,
+            policy_version: v + 2,
+            weight_layout: 7,
+            weight_count: w.len() as u64,
+            normaliser: NormaliserStats::default(),
+            loan_time_ns: monotonic_ns(),
+        };
+        buf.clear();
+        buf = postcard::to_extend(&WireWeightsRef { header, weights: &w }, buf)?;
+        for s in &mut streams {
+            write_frame(s, &buf)?;
+        }
+        std::thread::sleep(WEIGHTS_PAUSE);
+    }
+    Ok(())
+}
+
+fn uds_weights_actor(config: &Config, socket: &Path) -> Result<()> {
+    let c = Contract::new(config);
+    let mut stream = UnixStream::connect(socket)?;
+    stream.set_read_timeout(Some(PEER_TIMEOUT))?;
+    let mut buf = Vec::new();
+    let mut m = Measured { versions: vec![], latencies_ns: vec![] };
+    while read_frame(&mut stream, &mut buf)? {
+        let w: WireWeights = postcard::from_bytes(&buf)?;
+        if let Err(reject) =
+            check_weights(&w.header, &w.weights, c.fingerprint, c.observation_dim, c.transport.max_weights)
+        {
+            bail!("socket weights rejected: {reject}");
+        }
+        let latency = monotonic_ns() - w.header.loan_time_ns;
+        if w.header.policy_version >= 2 + WARMUP_VERSIONS as u64 {
+            m.versions.push(w.header.policy_version);
+            m.latencies_ns.push(latency);
+        }
+    }
+    report(&m)
+}
