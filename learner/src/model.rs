@@ -23,15 +23,32 @@ pub struct ActorCritic {
     pub value_params: Tensor,
 }
 
-/// `MLP(x)` for a batch `x` of `[n, input_dim]`, weights read from `params`.
+/// `MLP(x)` for a batch `x` of `[n, input_dim]`, weights read from `params`
+/// (the MLP's flat vector, possibly followed by more entries).
 pub fn mlp_forward(params: &Tensor, layout: &MlpLayout, x: &Tensor) -> Tensor {
+    mlp_forward_parts(&split_layers(params, layout), layout, x)
+}
+
+/// `params` cut into `[w1, b1, w2, b2, …, rest]` (one split op, so autograd
+/// has one node for all the views instead of one per tensor); `rest` is
+/// present only when `params` is longer than the MLP.
+pub fn split_layers(params: &Tensor, layout: &MlpLayout) -> Vec<Tensor> {
+    let mut sizes: Vec<i64> = layout.layers().iter().flat_map(|l| [l.weight_len() as i64, l.output as i64]).collect();
+    let rest = params.size()[0] - sizes.iter().sum::<i64>();
+    if rest > 0 {
+        sizes.push(rest);
+    }
+    params.split_with_sizes(sizes.as_slice(), 0)
+}
+
+/// `MLP(x)` with the layer tensors from [`split_layers`].
+pub fn mlp_forward_parts(parts: &[Tensor], layout: &MlpLayout, x: &Tensor) -> Tensor {
     let layers = layout.layers();
     let last = layers.len() - 1;
     let mut h = x.shallow_clone();
     for (i, l) in layers.iter().enumerate() {
-        let w = params.narrow(0, l.weight_offset as i64, l.weight_len() as i64).view([l.output as i64, l.input as i64]);
-        let b = params.narrow(0, l.bias_offset as i64, l.output as i64);
-        h = h.linear(&w, Some(&b));
+        let w = parts[2 * i].view([l.output as i64, l.input as i64]);
+        h = h.linear(&w, Some(&parts[2 * i + 1]));
         if i != last {
             h = match layout.activation {
                 Activation::Relu => h.relu(),
@@ -59,11 +76,13 @@ impl ActorCritic {
     /// for normalised observations `[n, observation_dim]`.
     pub fn policy_forward(&self, obs: &Tensor) -> (Tensor, Tensor) {
         let a = self.policy_layout.action_dim as i64;
-        let out = mlp_forward(&self.policy_params, &self.policy_layout.mlp(), obs);
+        let mlp = self.policy_layout.mlp();
+        let parts = split_layers(&self.policy_params, &mlp);
+        let out = mlp_forward_parts(&parts, &mlp, obs);
         match self.policy_layout.std {
             StdParameterisation::StateIndependent => {
-                let offset = self.policy_layout.log_std_offset().expect("state-independent std has an offset") as i64;
-                let log_std = self.policy_params.narrow(0, offset, a).expand_as(&out);
+                // The log-std vector is what follows the MLP's weights.
+                let log_std = parts[2 * mlp.layers().len()].expand_as(&out);
                 (out, log_std)
             }
             StdParameterisation::NetworkHead { log_std_min, log_std_max } => {

@@ -49,12 +49,12 @@ impl Adam {
                 if !g.defined() {
                     continue;
                 }
-                let _ = m.g_mul_scalar_(self.beta1);
-                let _ = m.g_add_(&(&g * (1.0 - self.beta1)));
-                let _ = v.g_mul_scalar_(self.beta2);
-                let _ = v.g_add_(&(g.square() * (1.0 - self.beta2)));
+                // m ← β1 m + (1 − β1) g and v ← β2 v + (1 − β2) g², as lerps.
+                let _ = m.lerp_(&g, 1.0 - self.beta1);
+                let _ = v.lerp_(&g.square(), 1.0 - self.beta2);
+                // θ ← θ − (lr / (1 − β1ᵗ)) · m / (√(v / (1 − β2ᵗ)) + ε).
                 let denominator = (&*v / bias2).sqrt() + self.epsilon;
-                let update = (&*m / bias1) / denominator * (-lr);
+                let update = &*m / denominator * (-lr / bias1);
                 let _ = p.shallow_clone().g_add_(&update);
             }
         });
@@ -71,13 +71,11 @@ pub fn zero_grad(params: &[&Tensor]) {
 /// The global L2 norm of all gradients together (before any clipping).
 pub fn global_grad_norm(params: &[&Tensor]) -> f64 {
     tch::no_grad(|| {
-        let squares: f64 = params
-            .iter()
-            .map(|p| p.grad())
-            .filter(|g| g.defined())
-            .map(|g| f64::try_from(g.square().sum(tch::Kind::Float)).unwrap_or(f64::NAN))
-            .sum();
-        squares.sqrt()
+        let norms: Vec<Tensor> = params.iter().map(|p| p.grad()).filter(|g| g.defined()).map(|g| g.norm()).collect();
+        if norms.is_empty() {
+            return 0.0;
+        }
+        f64::try_from(Tensor::stack(&norms, 0).norm()).unwrap_or(f64::NAN)
     })
 }
 

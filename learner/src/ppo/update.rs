@@ -77,14 +77,19 @@ pub fn ppo_update(
     for _epoch in 0..config.epochs_per_iteration {
         // Shuffled minibatches: a new permutation every epoch.
         indices.shuffle(rng);
-        for chunk in indices.chunks(minibatch) {
-            let idx = Tensor::from_slice(chunk);
-            let obs = batch.observations.index_select(0, &idx);
-            let actions = batch.actions.index_select(0, &idx);
-            let old_log_probs = batch.old_log_probs.index_select(0, &idx);
-            let returns = batch.returns.index_select(0, &idx);
-            let old_values = batch.old_values.index_select(0, &idx);
-            let mut advantages = batch.advantages.index_select(0, &idx);
+        // Gather the epoch's permutation once; minibatches are then slices of it.
+        let permutation = Tensor::from_slice(&indices);
+        let shuffled = |t: &Tensor| t.index_select(0, &permutation);
+        let (e_obs, e_actions, e_old_log_probs) =
+            (shuffled(&batch.observations), shuffled(&batch.actions), shuffled(&batch.old_log_probs));
+        let (e_returns, e_old_values, e_advantages) =
+            (shuffled(&batch.returns), shuffled(&batch.old_values), shuffled(&batch.advantages));
+        for start in (0..n).step_by(minibatch) {
+            let len = minibatch.min(n - start);
+            let slice = |t: &Tensor| t.narrow(0, start as i64, len as i64);
+            let (obs, actions, old_log_probs) = (slice(&e_obs), slice(&e_actions), slice(&e_old_log_probs));
+            let (returns, old_values) = (slice(&e_returns), slice(&e_old_values));
+            let mut advantages = slice(&e_advantages);
 
             // The probability ratio r = π_θ(a|s) / π_old(a|s), through logs.
             let (mean, log_std) = model.policy_forward(&obs);
@@ -96,11 +101,11 @@ pub fn ppo_update(
             let (approx_kl, clip_fraction) = tch::no_grad(|| {
                 let kl = ((&ratio - 1.0) - &log_ratio).mean(Kind::Float);
                 let clipped = (&ratio - 1.0).abs().gt(config.clip_epsilon).to_kind(Kind::Float).mean(Kind::Float);
-                (f64::try_from(kl).unwrap_or(f64::NAN), f64::try_from(clipped).unwrap_or(f64::NAN))
+                (kl, clipped)
             });
 
             // Advantage normalisation, per minibatch.
-            if config.normalise_advantages && chunk.len() > 1 {
+            if config.normalise_advantages && len > 1 {
                 advantages = (&advantages - advantages.mean(Kind::Float)) / (advantages.std(true) + 1e-8);
             }
 
@@ -126,11 +131,15 @@ pub fn ppo_update(
             }
             adam.step(&params, step_size);
 
-            sums.policy_loss += f64::try_from(&policy_loss).unwrap_or(f64::NAN);
-            sums.value_loss += f64::try_from(&v_loss).unwrap_or(f64::NAN);
-            sums.entropy += f64::try_from(&entropy).unwrap_or(f64::NAN);
-            sums.approx_kl += approx_kl;
-            sums.clip_fraction += clip_fraction;
+            // One read-out of this minibatch's diagnostics.
+            let logged =
+                Tensor::stack(&[policy_loss.detach(), v_loss.detach(), entropy.detach(), approx_kl, clip_fraction], 0);
+            let logged = Vec::<f32>::try_from(&logged).unwrap_or_else(|_| vec![f32::NAN; 5]);
+            sums.policy_loss += f64::from(logged[0]);
+            sums.value_loss += f64::from(logged[1]);
+            sums.entropy += f64::from(logged[2]);
+            sums.approx_kl += f64::from(logged[3]);
+            sums.clip_fraction += f64::from(logged[4]);
             sums.grad_norm += grad_norm;
             sums.minibatches += 1;
         }
