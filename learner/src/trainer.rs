@@ -78,16 +78,14 @@ impl Learner {
         let mlp = policy_layout.mlp();
         let mlp_len = mlp.param_count();
         init_mlp(&mlp, scheme(ppo.initialisation.policy_output_gain), &mut rng, &mut policy[..mlp_len]);
-        let initial_log_std = ppo.policy_network.initial_log_std as f32;
-        match policy_layout.log_std_offset() {
+        let initial_log_std = ppo.policy_network.initial_log_std.map(|l| l as f32);
+        let start = match policy_layout.log_std_offset() {
             // The state-independent log-std vector starts at initial_log_std.
-            Some(offset) => policy[offset..offset + ACTION_DIM].fill(initial_log_std),
-            // A network head starts near it: its bias is initial_log_std.
-            None => {
-                let last = *mlp.layers().last().expect("an MLP has a layer");
-                policy[last.bias_offset + ACTION_DIM..last.bias_offset + 2 * ACTION_DIM].fill(initial_log_std);
-            }
-        }
+            Some(offset) => offset,
+            // A network head starts near it: its log-std bias is initial_log_std.
+            None => mlp.layers().last().expect("an MLP has a layer").bias_offset + ACTION_DIM,
+        };
+        policy[start..start + ACTION_DIM].copy_from_slice(&initial_log_std);
         let mut value = vec![0.0f32; value_layout.param_count()];
         init_mlp(&value_layout, scheme(ppo.initialisation.value_output_gain), &mut rng, &mut value);
         let model = ActorCritic::from_flat(policy_layout, value_layout, &policy, &value);

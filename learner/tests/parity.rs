@@ -105,7 +105,7 @@ fn the_learner_initialises_the_report_networks_as_the_config_says() {
     let w = learner.model.policy_flat();
     // log-std starts at initial_log_std; biases start at 0 (orthogonal init).
     let offset = layout.log_std_offset().unwrap();
-    assert_eq!(&w[offset..], &[config.ppo.policy_network.initial_log_std as f32; 2]);
+    assert_eq!(&w[offset..], &config.ppo.policy_network.initial_log_std.map(|l| l as f32));
     assert_eq!(&w[5..10], &[0.0; 5]);
     // The same seed gives the same network.
     assert_eq!(grasp_learner::trainer::Learner::new(&config).model.policy_flat(), w);

@@ -94,9 +94,10 @@ pub struct PolicyNetworkConfig {
     pub activation: Activation,
     /// Where the standard deviation comes from.
     pub std_parameterisation: StdParameterisationName,
-    /// Initial log standard deviation of every action entry (natural log of
-    /// the action's units; usual: 0, std 1).
-    pub initial_log_std: f64,
+    /// Initial log standard deviation of each action entry, (v_y, ω): the
+    /// report's standard-deviation vector at the start (natural log of the
+    /// action's units; usual: 0, std 1).
+    pub initial_log_std: [f64; ACTION_DIM],
     /// `[min, max]` clamp of a `network_head` log-std (unused for `state_independent`).
     pub log_std_range: [f64; 2],
 }
@@ -209,7 +210,10 @@ impl Validate for PpoConfig {
 
         let pn = join(p, "policy_network");
         hidden_sizes(&pn, "hidden_sizes", &self.policy_network.hidden_sizes)?;
-        in_range(&pn, "initial_log_std", self.policy_network.initial_log_std, -10.0, 5.0)?;
+        let initial = self.policy_network.initial_log_std;
+        if !initial.iter().all(|l| l.is_finite() && (-10.0..=5.0).contains(l)) {
+            return Err(InvalidValue::new(join(&pn, "initial_log_std"), initial, "each entry must be in [-10, 5]"));
+        }
         let [lo, hi] = self.policy_network.log_std_range;
         if !(lo.is_finite() && hi.is_finite() && lo < hi && (-20.0..=5.0).contains(&lo) && (-20.0..=5.0).contains(&hi))
         {
@@ -220,7 +224,7 @@ impl Validate for PpoConfig {
             ));
         }
         if self.policy_network.std_parameterisation == StdParameterisationName::NetworkHead
-            && !(lo..=hi).contains(&self.policy_network.initial_log_std)
+            && !initial.iter().all(|l| (lo..=hi).contains(l))
         {
             return Err(InvalidValue::new(
                 join(&pn, "initial_log_std"),
@@ -249,5 +253,56 @@ impl Validate for PpoConfig {
         int_in_range(&run, "keep_last_checkpoints", self.run.keep_last_checkpoints, 1, 10_000)?;
         int_in_range(&run, "plot_every_iterations", self.run.plot_every_iterations, 1, 1_000_000)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::{Path, PathBuf};
+
+    use crate::config::{Config, ConfigLoadError};
+
+    fn report_text() -> String {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/config/report.toml");
+        std::fs::read_to_string(path).expect("report.toml is readable")
+    }
+
+    fn load(text: &str) -> Result<Config, ConfigLoadError> {
+        Config::from_toml_str(text, Path::new("test.toml"))
+    }
+
+    #[test]
+    fn report_ppo_section_has_the_reports_values() {
+        let c = load(&report_text()).unwrap();
+        let p = &c.ppo;
+        assert_eq!((p.samples_per_iteration, p.epochs_per_iteration, p.minibatch_size), (256, 10, 64));
+        assert_eq!((p.discount, p.gae_lambda, p.clip_epsilon, p.step_size), (0.995, 0.97, 0.2, 1e-4));
+        assert!(p.reward_normalisation.enabled);
+        let layout = p.policy_layout(c.observation.preset.dim());
+        assert_eq!((layout.observation_dim, layout.hidden_sizes.clone(), layout.action_dim), (1, vec![5], 2));
+        assert_eq!(p.value_layout(1).param_count(), 5 + 5 + 5 + 1);
+    }
+
+    #[test]
+    fn bad_ppo_values_name_their_key() {
+        let text = report_text();
+        let cases = [
+            ("minibatch_size = 64", "minibatch_size = 512", "ppo.minibatch_size"),
+            ("gae_lambda = 0.97", "gae_lambda = 1.5", "ppo.gae_lambda"),
+            ("initial_log_std = [0.0, 0.0]", "initial_log_std = [0.0, 9.0]", "ppo.policy_network.initial_log_std"),
+            // The policy network comes first in the file.
+            ("hidden_sizes = [5]", "hidden_sizes = [0]", "ppo.policy_network.hidden_sizes"),
+        ];
+        for (from, to, key) in cases {
+            assert!(text.contains(from), "report.toml has `{from}`");
+            let err = load(&text.replacen(from, to, 1)).unwrap_err();
+            assert!(err.to_string().contains(key), "{to}: {err}");
+        }
+        // Missing and unknown keys are parse errors naming the key.
+        let err = load(&text.replacen("clip_epsilon = 0.2\n", "", 1)).unwrap_err();
+        assert!(err.to_string().contains("clip_epsilon"), "{err}");
+        let err =
+            load(&text.replacen("clip_epsilon = 0.2\n", "clip_epsilon = 0.2\nclip_epsilonn = 0.2\n", 1)).unwrap_err();
+        assert!(err.to_string().contains("clip_epsilonn"), "{err}");
     }
 }
