@@ -98,3 +98,57 @@ impl RewardScaler {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rollout::Fragment;
+
+    fn fragment(env_id: u64, rewards: &[f32], terminated: &[bool]) -> Fragment {
+        let n = rewards.len();
+        Fragment {
+            env_id,
+            observations: vec![0.0; n],
+            actions: vec![0.0; 2 * n],
+            log_probs: vec![0.0; n],
+            rewards: rewards.to_vec(),
+            terminated: terminated.to_vec(),
+            truncated: vec![false; n],
+            policy_versions: vec![0; n],
+            bootstraps: Vec::new(),
+        }
+    }
+
+    /// γ = 0.5, rewards 2, 4 | (episode ends) 8: discounted returns G = 2, 5, then 8
+    /// after the reset. Each reward is divided by the std of the G seen so far.
+    #[test]
+    fn rewards_are_divided_by_the_running_std_of_the_discounted_return() {
+        let mut scaler = RewardScaler {
+            enabled: true,
+            discount: 0.5,
+            clip: 100.0,
+            epsilon: 1e-8,
+            statistics: RunningStatistics::new(1),
+            returns: HashMap::new(),
+        };
+        let out = scaler.scale_fragment(&fragment(7, &[2.0, 4.0, 8.0], &[false, true, false]));
+        let var = |g: &[f64]| {
+            let m = g.iter().sum::<f64>() / g.len() as f64;
+            g.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / g.len() as f64
+        };
+        let expected = [
+            2.0 / (var(&[2.0]) + 1e-8).sqrt(),
+            4.0 / (var(&[2.0, 5.0]) + 1e-8).sqrt(),
+            8.0 / (var(&[2.0, 5.0, 8.0]) + 1e-8).sqrt(),
+        ];
+        // The first step's variance is 0: 2 / sqrt(1e-8) is clipped to 100.
+        assert_eq!(out[0], 100.0);
+        for t in 1..3 {
+            assert!((out[t] - expected[t]).abs() < 1e-9, "t={t}: {} vs {}", out[t], expected[t]);
+        }
+        // The return is not carried across the episode end, but is across fragments.
+        assert_eq!(scaler.returns[&7], 8.0);
+        scaler.scale_fragment(&fragment(7, &[1.0], &[false]));
+        assert_eq!(scaler.returns[&7], 5.0);
+    }
+}

@@ -211,3 +211,48 @@ impl Fragment {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fragment() -> Fragment {
+        Fragment {
+            env_id: 1,
+            observations: vec![0.1, 0.2, 0.3],
+            actions: vec![0.0; 6],
+            log_probs: vec![-1.0; 3],
+            rewards: vec![1.0; 3],
+            terminated: vec![false, false, false],
+            truncated: vec![false, true, false],
+            policy_versions: vec![4; 3],
+            bootstraps: vec![
+                Bootstrap { step: 1, observation: vec![0.25] },
+                Bootstrap { step: 2, observation: vec![0.35] },
+            ],
+        }
+    }
+
+    #[test]
+    fn fragments_need_a_bootstrap_exactly_at_truncations_and_an_open_end() {
+        let f = fragment();
+        assert_eq!(f.steps_needing_bootstrap(), vec![1, 2]);
+        assert_eq!(f.check(1, 2), Ok(()));
+        let mut missing = f.clone();
+        missing.bootstraps.pop();
+        assert!(matches!(missing.check(1, 2), Err(FragmentError::Bootstraps { .. })));
+        let mut terminal_end = f.clone();
+        terminal_end.terminated[2] = true;
+        assert_eq!(terminal_end.steps_needing_bootstrap(), vec![1]);
+        assert!(matches!(terminal_end.check(1, 2), Err(FragmentError::Bootstraps { .. })));
+        let mut both = f.clone();
+        both.terminated[1] = true;
+        assert_eq!(both.check(1, 2), Err(FragmentError::TerminatedAndTruncated { env_id: 1, step: 1 }));
+        let mut short = f.clone();
+        short.actions.pop();
+        assert!(matches!(short.check(1, 2), Err(FragmentError::Length { what: "actions", .. })));
+        let mut nan = f;
+        nan.rewards[0] = f32::NAN;
+        assert!(matches!(nan.check(1, 2), Err(FragmentError::NonFinite { what: "rewards", .. })));
+    }
+}

@@ -33,6 +33,25 @@ pub enum IterationError {
     Empty,
 }
 
+/// What one batch trains on, before it becomes tensors.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Targets {
+    /// Raw observations `[n, observation_dim]` (they update the statistics after the update).
+    pub raw_observations: Vec<f32>,
+    /// The same, normalised with the current statistics.
+    pub normalised_observations: Vec<f32>,
+    /// GAE advantages `[n]`.
+    pub advantages: Vec<f64>,
+    /// Value targets `[n]`.
+    pub returns: Vec<f64>,
+    /// V_old(s_t) `[n]`.
+    pub old_values: Vec<f64>,
+    /// Mean of (current version − sample's version).
+    pub policy_lag_mean: f64,
+    /// Largest such lag.
+    pub policy_lag_max: u64,
+}
+
 /// Everything the learner trains and keeps.
 #[derive(Debug)]
 pub struct Learner {
@@ -153,9 +172,9 @@ impl Learner {
         })
     }
 
-    /// The learner's side of an iteration on an already collected batch:
-    /// everything but collection and publication.
-    pub fn train_on(&mut self, batch: &RolloutBatch) -> Result<(Charts, Losses), IterationError> {
+    /// Normalised observations, V_old, scaled rewards and GAE for `batch`
+    /// (advances the reward scaler's running statistics).
+    pub fn compute_targets(&mut self, batch: &RolloutBatch) -> Result<Targets, IterationError> {
         let observation_dim = self.model.policy_layout.observation_dim;
         let action_dim = self.model.policy_layout.action_dim;
         if batch.is_empty() {
@@ -234,18 +253,40 @@ impl Learner {
             old_values.extend(v);
             offset += t_len;
         }
-        let ev = explained_variance(&old_values, &returns);
+        Ok(Targets {
+            raw_observations: raw,
+            normalised_observations: normalised,
+            advantages,
+            returns,
+            old_values,
+            policy_lag_mean: lag_sum as f64 / n as f64,
+            policy_lag_max: lag_max,
+        })
+    }
+
+    /// The learner's side of an iteration on an already collected batch:
+    /// everything but collection and publication.
+    pub fn train_on(&mut self, batch: &RolloutBatch) -> Result<(Charts, Losses), IterationError> {
+        let targets = self.compute_targets(batch)?;
+        let observation_dim = self.model.policy_layout.observation_dim;
+        let action_dim = self.model.policy_layout.action_dim;
+        let ppo = self.config.ppo.clone();
+        let n = targets.advantages.len();
+        let Targets {
+            raw_observations: raw, normalised_observations: normalised, advantages, returns, old_values, ..
+        } = &targets;
+        let ev = explained_variance(old_values, returns);
 
         let to_tensor = |v: &[f64]| Tensor::from_slice(v).to_kind(Kind::Float);
         let actions: Vec<f32> = batch.fragments.iter().flat_map(|f| f.actions.iter().copied()).collect();
         let log_probs: Vec<f32> = batch.fragments.iter().flat_map(|f| f.log_probs.iter().copied()).collect();
         let ppo_batch = PpoBatch {
-            observations: Tensor::from_slice(&normalised).view([n as i64, observation_dim as i64]),
+            observations: Tensor::from_slice(normalised).view([n as i64, observation_dim as i64]),
             actions: Tensor::from_slice(&actions).view([n as i64, action_dim as i64]),
             old_log_probs: Tensor::from_slice(&log_probs),
-            advantages: to_tensor(&advantages),
-            returns: to_tensor(&returns),
-            old_values: to_tensor(&old_values),
+            advantages: to_tensor(advantages),
+            returns: to_tensor(returns),
+            old_values: to_tensor(old_values),
         };
 
         // The update, with this iteration's step size and its own shuffle stream.
@@ -257,7 +298,7 @@ impl Learner {
 
         // Now the observation statistics take in this batch; they ship with
         // the new weights.
-        self.observation_normalisation.update(&raw);
+        self.observation_normalisation.update(raw);
         self.iteration = iteration;
         self.policy_version += 1;
         self.env_steps += n as u64;
@@ -267,8 +308,8 @@ impl Learner {
             episode_length_mean: None,
             success_rate: None,
             step_size,
-            policy_lag_mean: lag_sum as f64 / n as f64,
-            policy_lag_max: lag_max,
+            policy_lag_mean: targets.policy_lag_mean,
+            policy_lag_max: targets.policy_lag_max,
         };
         Ok((charts, Losses::new(&stats, ev)))
     }
