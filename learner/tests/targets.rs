@@ -49,8 +49,8 @@ fn gae_bootstraps_at_truncations_and_fragment_ends_and_not_after_terminations() 
     let a1 = 2.0 + g * v(0.9) - v(0.2);
     let a0 = 1.0 + g * v(0.2) - v(0.1) + g * l * a1;
     let expected = [a0, a1, a2, a3];
-    for i in 0..4 {
-        assert!((t.advantages[i] - expected[i]).abs() < 1e-6, "step {i}: {} vs {}", t.advantages[i], expected[i]);
+    for (i, e) in expected.iter().enumerate() {
+        assert!((t.advantages[i] - e).abs() < 1e-6, "step {i}: {} vs {e}", t.advantages[i]);
         assert!((t.old_values[i] - v(0.1 * (i + 1) as f64)).abs() < 1e-6, "V(s_{i}) = {}", t.old_values[i]);
         assert!((t.returns[i] - (t.advantages[i] + t.old_values[i])).abs() < 1e-12);
     }
