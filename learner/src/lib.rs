@@ -10,7 +10,7 @@
 //!   reward scaling;
 //! - [`ppo`]: [`ppo::gae`], [`ppo::loss`], [`ppo::adam`], [`ppo::update`];
 //! - [`trainer`]: one iteration; [`run`]: a whole run with its artefacts
-//!   ([`metrics`], [`checkpoint`], [`plots`]); [`bench`]: speed.
+//!   ([`metrics`], [`checkpoint`], [`plots`]); [`bench`](mod@bench): speed.
 #![warn(missing_docs)]
 
 pub mod bench;

@@ -54,7 +54,7 @@ enum Command {
     },
     /// Prints the PPO speed lines (ppo_iteration_ms, ppo_samples_per_s) as JSON.
     Bench {
-        /// The config file; its [ppo] gives the report workload.
+        /// The config file; its `[ppo]` section gives the report workload.
         #[arg(long)]
         config: PathBuf,
     },

@@ -9,7 +9,7 @@
 //!   forward pass ([`PolicySnapshot::action_distribution`]) for the actors, and
 //!   [`PolicySnapshot::load`] to read a learner-written policy or checkpoint
 //!   file without libtorch;
-//! - [`file`]: the safetensors file format both sides use.
+//! - [`file`](mod@file): the safetensors file format both sides use.
 //!
 //! No libtorch here: the learner's tch model is tested against this forward
 //! pass (agreement to 1e-5).
