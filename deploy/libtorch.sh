@@ -46,6 +46,9 @@ if [ -e "$dest/$marker" ]; then
   exit 0
 fi
 
+# Under the lock no other run is assembling: temporary folders left by runs
+# that were killed outright (no EXIT trap) are debris.
+rm -rf "$cache_root/.libtorch-$version-cpu.tmp."*
 work="$(mktemp -d "$cache_root/.libtorch-$version-cpu.tmp.XXXXXX")"
 trap 'rm -rf "$work"' EXIT
 
