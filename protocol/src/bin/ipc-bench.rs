@@ -47,7 +47,7 @@ const BATCH_PAUSE: Duration = Duration::from_micros(500);
 /// Weight versions measured.
 const WEIGHT_VERSIONS: usize = 100;
 const WARMUP_VERSIONS: usize = 10;
-const WEIGHTS_PAUSE: Duration = Duration::from_millis(5);
+const WEIGHTS_PAUSE: Duration = Duration::from_millis(10);
 /// A child that waits longer than this for its peer gives up.
 const PEER_TIMEOUT: Duration = Duration::from_secs(20);
 
@@ -277,9 +277,11 @@ fn measure(config_path: &Path, dir: &Path, runs: &[RunId; 2]) -> Result<()> {
     let ipc_w = slowest_per_version(&ipc_weights)?;
     let uds_w = slowest_per_version(&uds_weights)?;
     eprintln!(
-        "ipc-bench: {} batches each way, {} weight versions to {WEIGHT_SUBSCRIBERS} subscribers each way",
+        "ipc-bench: {} batches each way; weight versions that reached all {WEIGHT_SUBSCRIBERS} subscribers: {} of \
+         {WEIGHT_VERSIONS} over iceoryx2, {} over sockets",
         ipc_batch.latencies_ns.len(),
-        ipc_w.len()
+        ipc_w.len(),
+        uds_w.len()
     );
     emit("ipc_batch_latency_us_p50", percentile_us(&ipc_batch.latencies_ns, 0.50));
     emit("ipc_batch_latency_us_p99", percentile_us(&ipc_batch.latencies_ns, 0.99));
@@ -300,9 +302,11 @@ fn slowest_per_version(per_subscriber: &[Measured]) -> Result<Vec<u64>> {
         }
     }
     let all: Vec<u64> = slowest.values().filter(|(n, _)| *n == per_subscriber.len()).map(|(_, l)| *l).collect();
+    // A subscriber keeps only the newest weights (by design), so a busy one
+    // skips versions; the p50 is over the versions every subscriber got.
     ensure!(
-        all.len() * 10 >= WEIGHT_VERSIONS * 9,
-        "only {} of {WEIGHT_VERSIONS} weight versions reached every subscriber",
+        all.len() * 2 >= WEIGHT_VERSIONS,
+        "only {} of {WEIGHT_VERSIONS} weight versions reached every subscriber (is the machine overloaded?)",
         all.len()
     );
     Ok(all)
@@ -354,15 +358,26 @@ fn ipc_batch_learner(config: &Config, run: &RunId) -> Result<()> {
     port.publish_weights(1, 0, &NormaliserStats::default(), &[0.0; 16])?;
     say("ready");
     let mut latencies = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    // Diagnostics: from the wake-up to holding the checked batch.
+    let mut after_wake_ns = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    let mut woke_at = None;
     while latencies.len() < BATCHES + WARMUP_BATCHES {
         if let Some(batch) = port.receive()? {
             latencies.push(batch.age_ns());
+            if let Some(t) = woke_at.take() {
+                after_wake_ns.push(monotonic_ns() - t);
+            }
             continue;
         }
         if port.wait(PEER_TIMEOUT)? != Wake::Events {
             bail!("no batch for {PEER_TIMEOUT:?} after {} batches", latencies.len());
         }
+        woke_at = Some(monotonic_ns());
     }
+    eprintln!(
+        "ipc-bench: iceoryx2 batch, learner side after the wake-up (receive, check): p50 {:.2} us",
+        percentile_us(&after_wake_ns, 0.5)
+    );
     ensure!(port.stats().rejected.total() == 0 && port.stats().lost == 0, "batches were lost or rejected");
     port.send_stop()?;
     report(&Measured { versions: vec![], latencies_ns: latencies[WARMUP_BATCHES..].to_vec() })
@@ -373,14 +388,22 @@ fn ipc_batch_actor(config: &Config, run: &RunId) -> Result<()> {
     let version = wait_for_weights(&mut port)?;
     let steps = steps(config);
     let dim = config.observation.preset.dim();
+    let final_observation = vec![0.5; dim];
+    let mut sender_side_ns = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
     for _ in 0..BATCHES + WARMUP_BATCHES {
+        let t0 = monotonic_ns();
         let mut batch = port.begin_batch(version)?;
         for (obs, action, log_prob, reward) in &steps {
             batch.push(obs, *action, *log_prob, *reward, StepEnd::Continues)?;
         }
-        batch.publish(&vec![0.5; dim])?;
+        batch.publish(&final_observation)?;
+        sender_side_ns.push(monotonic_ns() - t0);
         std::thread::sleep(BATCH_PAUSE);
     }
+    eprintln!(
+        "ipc-bench: iceoryx2 batch, actor side (loan, write, send, notify): p50 {:.2} us",
+        percentile_us(&sender_side_ns[WARMUP_BATCHES..], 0.5)
+    );
     wait_for_stop(&mut port)
 }
 
@@ -460,6 +483,7 @@ fn uds_batch_actor(config: &Config, socket: &Path) -> Result<()> {
     let steps = steps(config);
     let mut batch = WireBatch { header: BatchHeader::default(), transitions: Vec::with_capacity(steps.len()) };
     let mut buf = Vec::new();
+    let mut sender_side_ns = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
     for sequence in 0..(BATCHES + WARMUP_BATCHES) as u64 {
         let loan_time_ns = monotonic_ns();
         batch.transitions.clear();
@@ -484,8 +508,14 @@ fn uds_batch_actor(config: &Config, socket: &Path) -> Result<()> {
         buf.clear();
         buf = postcard::to_extend(&batch, buf)?;
         write_frame(&mut stream, &buf)?;
+        sender_side_ns.push(monotonic_ns() - loan_time_ns);
         std::thread::sleep(BATCH_PAUSE);
     }
+    eprintln!(
+        "ipc-bench: socket batch, actor side (write, encode {} bytes, send): p50 {:.2} us",
+        buf.len(),
+        percentile_us(&sender_side_ns[WARMUP_BATCHES..], 0.5)
+    );
     Ok(())
 }
 

@@ -266,7 +266,18 @@ impl ActorPort {
             transitions: n as u64,
             cause,
         })?;
-        Ok(BatchWriter { port: self, sample, len: 0, episodes: EpisodeStats::default(), policy_version, loan_time_ns })
+        let mut sample = sample;
+        let slots = sample.payload_mut().as_mut_ptr();
+        Ok(BatchWriter {
+            port: self,
+            sample,
+            slots,
+            capacity: n,
+            len: 0,
+            episodes: EpisodeStats::default(),
+            policy_version,
+            loan_time_ns,
+        })
     }
 
     /// The newest weights that arrived since the last call, if any,
@@ -386,6 +397,9 @@ impl ActorPort {
 pub struct BatchWriter<'a> {
     port: &'a mut ActorPort,
     sample: SampleMutUninit<ipc::Service, [MaybeUninit<Transition>], BatchHeader>,
+    /// The loaned slice's start: shared memory stays put while loaned.
+    slots: *mut MaybeUninit<Transition>,
+    capacity: usize,
     len: usize,
     episodes: EpisodeStats,
     policy_version: u64,
@@ -405,7 +419,7 @@ impl BatchWriter<'_> {
 
     /// `transport.transitions_per_batch`.
     pub fn capacity(&self) -> usize {
-        self.sample.payload().len()
+        self.capacity
     }
 
     /// True when no more fit.
@@ -442,7 +456,9 @@ impl BatchWriter<'_> {
                 self.episodes.record(e.episode_return, e.length_steps, e.success);
             }
         }
-        self.sample.payload_mut()[self.len].write(t);
+        // SAFETY: `len < capacity` (checked above) and `slots` points at the
+        // loaned slice of `capacity` elements, which this writer owns.
+        unsafe { (*self.slots.add(self.len)).write(t) };
         self.len += 1;
         Ok(())
     }
@@ -452,7 +468,7 @@ impl BatchWriter<'_> {
     /// sequence number. Waits while the learner's queue for this actor is
     /// full, at most `transport.batch_send_timeout_ms`.
     pub fn publish(self, final_observation: &[f32]) -> Result<u64, PublishBatchError> {
-        let Self { port, mut sample, len, episodes, policy_version, loan_time_ns } = self;
+        let Self { port, mut sample, len, episodes, policy_version, loan_time_ns, .. } = self;
         let actor_id = port.actor_id;
         if len == 0 {
             return Err(PublishBatchError::Empty { actor_id });

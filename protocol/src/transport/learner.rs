@@ -1,6 +1,7 @@
 //! The learner's side: receive validated batches, publish weights, send
 //! control messages, count what was rejected or lost, wait without spinning.
 
+use core::mem::MaybeUninit;
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
@@ -12,6 +13,8 @@ use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
+use iceoryx2::sample_mut::SampleMut;
+use iceoryx2::sample_mut_uninit::SampleMutUninit;
 
 use crate::config::Config;
 
@@ -25,6 +28,9 @@ use super::node::{iceoryx2_config, open_node, RunId};
 use super::services::{self, event, name, BatchService, Contract, ControlService, EventService, WeightsService};
 use super::validate::{check_batch, BatchRules, Reject, RejectCounts, RejectKind};
 use super::wait::{drain, wait_for_events, Wake};
+
+type WeightsLoan = SampleMutUninit<ipc::Service, [MaybeUninit<f32>], WeightsHeader>;
+type WeightsSample = SampleMut<ipc::Service, [f32], WeightsHeader>;
 
 /// A batch that passed every check, held zero-copy in shared memory until
 /// dropped (at most `transport.learner_max_held_batches` at once).
@@ -87,6 +93,7 @@ pub struct LearnerPort {
     cleaner: Cleaner,
     current_version: Option<u64>,
     control_sequence: u64,
+    just_woke: bool,
     actors: HashMap<u32, ActorTrack>,
     stats: LearnerStats,
     _batch_service: BatchService,
@@ -171,6 +178,7 @@ impl LearnerPort {
             cleaner,
             current_version: None,
             control_sequence: 0,
+            just_woke: false,
             actors: HashMap::new(),
             stats: LearnerStats::default(),
             _batch_service: batch_service,
@@ -207,7 +215,10 @@ impl LearnerPort {
     /// logged with their reason and counted in [`stats`](Self::stats).
     /// Non-blocking.
     pub fn receive(&mut self) -> Result<Option<ReceivedBatch>, ReceiveMessageError> {
-        self.handle_events();
+        // `wait` has just drained the wake-ups; otherwise look at them here.
+        if !std::mem::take(&mut self.just_woke) {
+            self.handle_events();
+        }
         loop {
             let sample = self.batches.receive().map_err(|cause| ReceiveMessageError::Receive {
                 service: name::BATCHES,
@@ -275,7 +286,9 @@ impl LearnerPort {
         normaliser: &NormaliserStats,
         weights: &[f32],
     ) -> Result<(), PublishWeightsError> {
-        self.publish_weights_with(version, weight_layout, normaliser, weights.len(), |dst| dst.copy_from_slice(weights))
+        self.publish_weights_impl(version, weight_layout, normaliser, weights.len(), |sample| {
+            sample.write_from_slice(weights)
+        })
     }
 
     /// Like [`publish_weights`](Self::publish_weights), but `fill` writes the
@@ -287,6 +300,22 @@ impl LearnerPort {
         normaliser: &NormaliserStats,
         count: usize,
         fill: impl FnOnce(&mut [f32]),
+    ) -> Result<(), PublishWeightsError> {
+        self.publish_weights_impl(version, weight_layout, normaliser, count, |sample| {
+            // Zeroed first so `fill` sees initialised memory.
+            let mut sample = sample.write_from_fn(|_| 0.0);
+            fill(sample.payload_mut());
+            sample
+        })
+    }
+
+    fn publish_weights_impl(
+        &mut self,
+        version: u64,
+        weight_layout: u64,
+        normaliser: &NormaliserStats,
+        count: usize,
+        fill: impl FnOnce(WeightsLoan) -> WeightsSample,
     ) -> Result<(), PublishWeightsError> {
         let max = self.contract.transport.max_weights;
         if count as u64 > max {
@@ -306,9 +335,7 @@ impl LearnerPort {
             normaliser: *normaliser,
             loan_time_ns,
         };
-        // Zero first so `fill` sees initialised memory, then let it write.
-        let mut sample = sample.write_from_fn(|_| 0.0);
-        fill(sample.payload_mut());
+        let sample = fill(sample);
         sample.send().map_err(|cause| PublishWeightsError::Send { version, cause })?;
         self.current_version = Some(version);
         self.notify_actors(event::WEIGHTS);
@@ -365,7 +392,10 @@ impl LearnerPort {
                 self.serve_late_joiners();
             }
             match wake {
-                Wake::Events if batch || self.batches.has_samples().unwrap_or(false) => return Ok(Wake::Events),
+                Wake::Events if batch || self.batches.has_samples().unwrap_or(false) => {
+                    self.just_woke = true;
+                    return Ok(Wake::Events);
+                }
                 Wake::Events => continue,
                 Wake::Timeout if !left.is_zero() && slice < left => continue,
                 wake => return Ok(wake),

@@ -75,9 +75,11 @@ pub fn open_node(transport: &TransportConfig, run: &RunId, name: &str) -> Result
         .map_err(|cause| NodeOpenError::Create { run: run.to_string(), prefix: run_prefix(transport, run), cause })
 }
 
-/// iceoryx2 logs to the console at `Info` by default; grasp logs through
-/// tracing, so only iceoryx2's warnings and errors are kept unless
-/// `IOX2_LOG_LEVEL` says otherwise.
+/// iceoryx2 logs to the console at `Info` by default, and its warnings
+/// dump whole port structures (kilobytes per line) for harmless states
+/// such as a listener's full wake-up queue (it has wake-ups pending then).
+/// grasp logs through tracing, so only iceoryx2's errors are kept unless
+/// `IOX2_LOG_LEVEL` says otherwise (`IOX2_LOG_LEVEL=warn` to see them all).
 fn quiet_iceoryx2_logs() {
-    set_log_level_from_env_or(LogLevel::Warn);
+    set_log_level_from_env_or(LogLevel::Error);
 }

@@ -180,8 +180,15 @@ pub fn check_batch(
     check_policy_version(header.policy_version, rules.max_policy_lag, current_version)?;
     let dim = rules.observation_dim;
     check_observation(&header.final_observation, dim).map_err(|e| e.at("final_observation"))?;
+    let used = &slice[..n];
+    if used.iter().all(|t| transition_ok(t, dim, rules.max_abs_action)) {
+        // The fast path: every transition is fine; only the episode count is left.
+        let flagged = used.iter().map(|t| u32::from(t.ends_episode())).sum();
+        return check_episodes(header, flagged);
+    }
+    // Something is wrong: find the first fault and say what it is.
     let mut flagged = 0u32;
-    for (i, t) in slice[..n].iter().enumerate() {
+    for (i, t) in used.iter().enumerate() {
         check_observation(&t.observation, dim).map_err(|e| e.at(&format!("transition {i}: observation")))?;
         check_observation(&t.next_observation, dim).map_err(|e| e.at(&format!("transition {i}: next_observation")))?;
         if !t.log_prob.is_finite() || !t.reward.is_finite() || !t.action.iter().all(|a| a.is_finite()) {
@@ -207,6 +214,12 @@ pub fn check_batch(
         }
         flagged += u32::from(t.ends_episode());
     }
+    check_episodes(header, flagged)
+}
+
+/// The episode statistics against the `flagged` transitions that end an episode.
+fn check_episodes(header: &BatchHeader, flagged: u32) -> Result<(), Reject> {
+    use RejectKind as K;
     let e = &header.episodes;
     if e.episodes != flagged || e.successes > e.episodes || !e.return_sum.is_finite() {
         return Err(Reject::new(
@@ -287,10 +300,39 @@ pub fn check_weights(
     if n.mean[observation_dim.min(MAX_OBSERVATION_DIM)..].iter().any(|v| *v != 0.0) {
         return Err(Reject::new(K::Malformed, "normaliser mean is set beyond the observation dimension"));
     }
-    if !weights.iter().all(|w| w.is_finite()) {
+    if !all_finite(weights) {
         return Err(Reject::new(K::NotFinite, "a weight is not finite"));
     }
     Ok(())
+}
+
+/// True if `x` is neither NaN nor infinite (branch-free, so loops vectorise).
+#[inline(always)]
+fn finite(x: f32) -> bool {
+    x.to_bits() & 0x7f80_0000 != 0x7f80_0000
+}
+
+/// True if every value of `values` is finite, scanning in blocks without
+/// branches inside a block.
+fn all_finite(values: &[f32]) -> bool {
+    values.chunks(1024).all(|block| block.iter().fold(true, |ok, x| ok & finite(*x)))
+}
+
+/// Every check of one transition at once, without early exits.
+#[inline]
+fn transition_ok(t: &Transition, dim: usize, max_abs_action: f32) -> bool {
+    let mut ok = true;
+    for (i, (o, n)) in t.observation.iter().zip(&t.next_observation).enumerate() {
+        ok &= finite(*o) & finite(*n);
+        ok &= (i < dim) | ((*o == 0.0) & (*n == 0.0));
+        ok &= (t.truncated == 1) | (*n == 0.0);
+    }
+    for a in t.action {
+        ok &= finite(a) & (a.abs() <= max_abs_action);
+    }
+    ok &= finite(t.log_prob) & finite(t.reward);
+    ok &= (t.terminal <= 1) & (t.truncated <= 1) & ((t.terminal & t.truncated) == 0) & (t.reserved == [0; 2]);
+    ok
 }
 
 /// Observation check: finite, and zero from `dim` on.
