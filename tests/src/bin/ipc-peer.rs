@@ -168,7 +168,10 @@ fn learner(config: &Config, run: &RunId, versions: u64, accepted: u64, rejected:
                 idle += Duration::from_millis(100);
                 ensure!(idle < IDLE_LIMIT, "learner: nothing arrived for {IDLE_LIMIT:?}");
             }
-            Wake::TerminationRequest => break,
+            Wake::TerminationRequest => {
+                emit(json!({"event": "terminated"}));
+                break;
+            }
         }
     }
     port.send_stop()?;
@@ -238,7 +241,10 @@ fn actor(config: &Config, run: &RunId, id: u32, batches: u64, pause: Duration) -
         match port.wait(IDLE_LIMIT)? {
             Wake::Events => {}
             Wake::Timeout => bail!("actor {id}: no stop within {IDLE_LIMIT:?}"),
-            Wake::TerminationRequest => return Ok(()),
+            Wake::TerminationRequest => {
+                emit(json!({"event": "terminated"}));
+                return Ok(());
+            }
         }
     }
 }
