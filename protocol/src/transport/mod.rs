@@ -27,7 +27,8 @@
 //! ```
 //! use std::time::Duration;
 //! use grasp_protocol::config::Config;
-//! use grasp_protocol::transport::{ActorPort, LearnerPort, NormaliserStats, RunId, StepEnd, Wake};
+//! use grasp_protocol::transport::validate::RejectKind;
+//! use grasp_protocol::transport::{ActorPort, Control, LearnerPort, NormaliserStats, RunId, StepEnd, Wake};
 //!
 //! let config = Config::load("../assets/config/report.toml".as_ref()).unwrap();
 //! let run = RunId::new(&format!("doc{}", std::process::id())).unwrap();
@@ -50,7 +51,34 @@
 //! assert_eq!(learner.wait(Duration::from_secs(5)).unwrap(), Wake::Events);
 //! let received = learner.receive().unwrap().expect("a valid batch");
 //! assert_eq!(received.transitions().len(), 256);
+//! assert_eq!(received.header().sequence, 0);
+//! drop(received); // returns the shared memory
+//!
+//! // Batches from weights the learner has not published are rejected
+//! // and counted, not returned.
+//! let mut batch = actor.begin_batch(7).unwrap();
+//! batch.push(&[0.1], [0.0, 0.0], -1.0, -1.0, StepEnd::Continues).unwrap();
+//! batch.publish(&[0.1]).unwrap();
+//! assert!(learner.receive().unwrap().is_none());
+//! assert_eq!(learner.stats().rejected.get(RejectKind::FuturePolicy), 1);
+//!
+//! // Stop reaches every actor (and actors that connect later).
+//! learner.send_stop().unwrap();
+//! assert_eq!(actor.poll_control().unwrap(), Some(Control::Stop));
 //! ```
+//!
+//! # As separate processes
+//! `tests/src/bin/ipc-peer.rs` has one role per process kind; e.g.
+//! ```text
+//! # Terminal 1: a learner of run demo, publishing weights version 1
+//! target/debug/ipc-peer --config assets/config/report.toml --run demo learner --events
+//! # Terminal 2: actor 0 sends 10 batches, then waits for the stop
+//! target/debug/ipc-peer --config assets/config/report.toml --run demo actor --id 0 --batches 10
+//! # Terminal 3: the run's nodes
+//! target/debug/ipc-peer --config assets/config/report.toml --run demo census
+//! ```
+//! Type `stop` into terminal 1: the learner sends stop and the actor exits.
+//! `ipc-bench` (`protocol/src/bin/ipc-bench.rs`) measures the latencies.
 
 mod actor;
 pub mod cleanup;
