@@ -49,24 +49,52 @@ pub struct BenchLine {
     pub unit: &'static str,
 }
 
-/// Median seconds of `iterations` timed `train_on` calls under `config`.
-pub fn median_update_s(config: &Config, iterations: usize) -> Result<f64, IterationError> {
+/// CPU time of the calling thread (s): with `torch_threads = 1` libtorch
+/// computes on this thread, so this is the update's cost without the time
+/// other processes took the core away.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc == 0 {
+        ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+    } else {
+        f64::NAN
+    }
+}
+
+/// Medians of `iterations` timed `train_on` calls under `config`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UpdateTiming {
+    /// Median wall-clock time (s): what the bench lines report.
+    pub wall_s: f64,
+    /// Median CPU time of the learner's thread (s): a diagnostic for loaded machines.
+    pub thread_cpu_s: f64,
+}
+
+/// Times `iterations` `train_on` calls under `config` (after a warm-up).
+pub fn median_update_s(config: &Config, iterations: usize) -> Result<UpdateTiming, IterationError> {
     set_torch_threads(config);
     let mut learner = Learner::new(config);
     let mut source = PointReachSource::new(ENVS, config.observation.preset.dim(), config.ppo.seed);
     let samples = config.ppo.samples_per_iteration as usize;
-    let mut times = Vec::with_capacity(iterations);
+    let mut wall = Vec::with_capacity(iterations);
+    let mut cpu = Vec::with_capacity(iterations);
     for i in 0..WARMUP_ITERATIONS + iterations {
         source.publish_policy(&learner.snapshot())?;
         let batch = source.collect(samples)?;
-        let start = Instant::now();
+        let (start, start_cpu) = (Instant::now(), thread_cpu_s());
         learner.train_on(&batch)?;
         if i >= WARMUP_ITERATIONS {
-            times.push(start.elapsed().as_secs_f64());
+            wall.push(start.elapsed().as_secs_f64());
+            cpu.push(thread_cpu_s() - start_cpu);
         }
     }
-    times.sort_by(f64::total_cmp);
-    Ok(times[times.len() / 2])
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Ok(UpdateTiming { wall_s: median(wall), thread_cpu_s: median(cpu) })
 }
 
 /// The large workload: `config` with the sizes above.
@@ -84,9 +112,11 @@ pub fn large_config(config: &Config) -> Config {
 /// Both lines.
 pub fn run(config: &Config) -> Result<Vec<BenchLine>, IterationError> {
     let report = median_update_s(config, REPORT_ITERATIONS)?;
+    tracing::info!(wall_ms = report.wall_s * 1e3, thread_cpu_ms = report.thread_cpu_s * 1e3, "report workload");
     let large = median_update_s(&large_config(config), LARGE_ITERATIONS)?;
+    tracing::info!(wall_ms = large.wall_s * 1e3, thread_cpu_ms = large.thread_cpu_s * 1e3, "large workload");
     Ok(vec![
-        BenchLine { name: "ppo_iteration_ms", value: report * 1e3, unit: "ms" },
-        BenchLine { name: "ppo_samples_per_s", value: LARGE_SAMPLES as f64 / large, unit: "samples/s" },
+        BenchLine { name: "ppo_iteration_ms", value: report.wall_s * 1e3, unit: "ms" },
+        BenchLine { name: "ppo_samples_per_s", value: LARGE_SAMPLES as f64 / large.wall_s, unit: "samples/s" },
     ])
 }
