@@ -126,7 +126,11 @@ pub fn read_all(path: &Path) -> Result<Vec<IterationMetrics>, MetricsError> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(source) => return Err(MetricsError::Io { path: path.to_owned(), source }),
     };
-    text.lines()
+    // A last line without its newline was cut by a kill mid-write: it is
+    // dropped (resuming redoes that iteration anyway).
+    let complete = if text.ends_with('\n') { &text[..] } else { &text[..text.rfind('\n').map_or(0, |i| i + 1)] };
+    complete
+        .lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, l)| {
@@ -158,4 +162,23 @@ pub fn append(path: &Path, record: &IterationMetrics) -> Result<(), MetricsError
     let mut line = serde_json::to_string(record).expect("metrics serialise");
     line.push('\n');
     f.write_all(line.as_bytes()).map_err(io)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_cut_mid_write_is_dropped_and_a_bad_complete_line_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("metrics.jsonl");
+        std::fs::write(&path, "").unwrap();
+        assert!(read_all(&path).unwrap().is_empty());
+        std::fs::write(&path, "{\"iteration\": 1, \"polic").unwrap();
+        assert!(read_all(&path).unwrap().is_empty());
+        std::fs::write(&path, "not json\n").unwrap();
+        let err = read_all(&path).unwrap_err();
+        assert!(err.to_string().contains("metrics.jsonl:1"), "{err}");
+        assert!(read_all(&dir.path().join("missing.jsonl")).unwrap().is_empty());
+    }
 }
