@@ -35,9 +35,9 @@ fn after_kill_9_of_a_publisher_the_learner_goes_on_and_cleans_up() {
     let stream = ["--batches", "1000000", "--pause-ms", "5"];
     let mut steady = ipc_peer("actor 0", &config, &run, &[&["actor", "--id", "0"][..], &stream[..]].concat());
     let mut doomed = ipc_peer("actor 1", &config, &run, &[&["actor", "--id", "1"][..], &stream[..]].concat());
-    for actor in ["0", "1"] {
+    for actor in [0, 1] {
         learner.next_matching(LIMIT, &format!("a batch from actor {actor}"), |v| {
-            v["event"] == "batch" && v["actor"].to_string() == actor
+            v["event"] == "batch" && v["actor"] == actor
         });
     }
     let (alive, _) = census(&config, &run);

@@ -12,6 +12,7 @@ use iceoryx2::port::BackpressureAction;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use iceoryx2::sample_mut_uninit::SampleMutUninit;
+use iceoryx2_bb_posix::signal::SignalHandler;
 
 use crate::config::{Config, ACTION_DIM, MAX_OBSERVATION_DIM};
 
@@ -191,8 +192,10 @@ impl ActorPort {
                 .initial_max_slice_len(t.transitions_per_batch as usize)
                 .allocation_strategy(AllocationStrategy::Static)
                 .max_loaned_samples(1)
+                // Wait for room while the learner is busy, but not past the
+                // timeout (a dead learner) nor past Ctrl-C.
                 .set_backpressure_handler(move |info: &iceoryx2::port::BackpressureInfo| {
-                    if info.elapsed_time < timeout {
+                    if info.elapsed_time < timeout && !SignalHandler::termination_requested() {
                         BackpressureAction::Retry
                     } else {
                         BackpressureAction::DiscardDataAndFail

@@ -256,7 +256,8 @@ pub enum PublishBatchError {
         source: WriteBatchError,
     },
     /// The learner's queue for this actor stayed full for
-    /// `transport.batch_send_timeout_ms`, or delivery failed otherwise.
+    /// `transport.batch_send_timeout_ms` (or until SIGINT/SIGTERM), or
+    /// delivery failed otherwise.
     #[error(
         "actor {actor_id}: batch {sequence} was not delivered: {cause:?}; the learner is not receiving (busy for \
          longer than transport.batch_send_timeout_ms, or gone)"

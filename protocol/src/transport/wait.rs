@@ -60,5 +60,5 @@ pub(crate) fn drain(
     service: &'static str,
     on_event: &mut impl FnMut(EventId),
 ) -> Result<(), WaitError> {
-    listener.try_wait_all(|id| on_event(id)).map_err(|cause| WaitError::Drain { service, cause: format!("{cause:?}") })
+    listener.try_wait_all(on_event).map_err(|cause| WaitError::Drain { service, cause: format!("{cause:?}") })
 }
