@@ -18,14 +18,7 @@ pub struct ObservationNormalisation {
 impl ObservationNormalisation {
     /// Fresh statistics (count 0) for `observation_dim`-entry observations.
     pub fn new(config: &PpoConfig, observation_dim: usize) -> Self {
-        let c = &config.observation_normalisation;
-        Self {
-            normaliser: c.enabled.then(|| ObservationNormaliser {
-                statistics: RunningStatistics::new(observation_dim),
-                clip: c.clip,
-                epsilon: c.epsilon,
-            }),
-        }
+        Self { normaliser: config.observation_normaliser(RunningStatistics::new(observation_dim)) }
     }
 
     /// Normalises row-major raw observations in place (nothing when off).

@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 use super::error::InvalidValue;
 use super::observation::ACTION_DIM;
 use super::validate::{in_range, int_in_range, join, positive, Validate};
-use crate::policy::{Activation, MlpLayout, PolicyLayout, StdParameterisation};
+use crate::policy::{
+    Activation, MlpLayout, ObservationNormaliser, PolicyLayout, RunningStatistics, StdParameterisation,
+};
 
 /// The learner's settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -169,6 +171,16 @@ impl PpoConfig {
                 },
             },
         }
+    }
+
+    /// The observation normaliser the policy runs with, given the learner's
+    /// `statistics` (as shipped with the weights): `None` when
+    /// `observation_normalisation.enabled` is false, else the statistics with
+    /// this config's clip and epsilon. For the actor rebuilding a
+    /// [`PolicySnapshot`](crate::policy::PolicySnapshot) from a weights message.
+    pub fn observation_normaliser(&self, statistics: RunningStatistics) -> Option<ObservationNormaliser> {
+        let n = &self.observation_normalisation;
+        n.enabled.then_some(ObservationNormaliser { statistics, clip: n.clip, epsilon: n.epsilon })
     }
 
     /// The value network's layout for observations of `observation_dim` entries.
