@@ -230,7 +230,18 @@ impl Drop for JsonPeer {
 }
 
 /// Starts `ipc-peer --config <config> --run <run> <args>` (the transport
-/// tests' peer program, `tests/src/bin/ipc-peer.rs`).
+/// tests' peer program, `tests/src/bin/ipc-peer.rs`), logging at `info`
+/// whatever `RUST_LOG` says (tests read its log).
 pub fn ipc_peer(name: &str, config: &std::path::Path, run: &str, args: &[&str]) -> JsonPeer {
-    JsonPeer::spawn(name, Command::new(binary("ipc-peer")).arg("--config").arg(config).arg("--run").arg(run).args(args))
+    JsonPeer::spawn(
+        name,
+        Command::new(binary("ipc-peer"))
+            .env("RUST_LOG", "info")
+            .env_remove("IOX2_LOG_LEVEL")
+            .arg("--config")
+            .arg(config)
+            .arg("--run")
+            .arg(run)
+            .args(args),
+    )
 }

@@ -13,7 +13,8 @@
 //!   holds them, checked (p50 over versions of the slowest subscriber).
 //!
 //! Both sides of each pair run the same checks ([`check_batch`],
-//! [`check_weights`]). Latencies use `CLOCK_MONOTONIC`, which all processes
+//! [`check_weights`]: the weights header; the learner checks the weights
+//! themselves once before publishing, on both paths). Latencies use `CLOCK_MONOTONIC`, which all processes
 //! share. Each run uses its own iceoryx2 prefix and socket folder.
 
 use std::io::{BufRead, BufReader, Read, Write};
@@ -28,7 +29,7 @@ use grasp_protocol::config::{Config, ACTION_DIM};
 use grasp_protocol::transport::cleanup::Cleaner;
 use grasp_protocol::transport::node::iceoryx2_config;
 use grasp_protocol::transport::services::Contract;
-use grasp_protocol::transport::validate::{check_batch, check_weights, BatchRules};
+use grasp_protocol::transport::validate::{all_finite, check_batch, check_weights, BatchRules};
 use grasp_protocol::transport::{
     monotonic_ns, ActorPort, BatchHeader, Control, LearnerPort, NormaliserStats, RunId, StepEnd, Transition, Wake,
     WeightsHeader,
@@ -584,6 +585,8 @@ fn uds_weights_learner(config: &Config, socket: &Path) -> Result<()> {
             normaliser: NormaliserStats::default(),
             loan_time_ns: monotonic_ns(),
         };
+        // The same check the iceoryx2 learner makes before publishing.
+        ensure!(all_finite(&w), "weights are not finite");
         buf.clear();
         buf = postcard::to_extend(&WireWeightsRef { header, weights: &w }, buf)?;
         for s in &mut streams {

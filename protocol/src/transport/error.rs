@@ -310,6 +310,12 @@ pub enum PublishWeightsError {
         /// `transport.max_weights`.
         max: u64,
     },
+    /// A weight is NaN or infinite: nothing was published.
+    #[error("weights version {version} hold a NaN or infinity; not published (is the training diverging?)")]
+    NotFinite {
+        /// The version.
+        version: u64,
+    },
     /// Versions must grow.
     #[error("policy version {version} is not newer than the last published one, {last}")]
     VersionNotNewer {

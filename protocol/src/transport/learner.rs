@@ -26,7 +26,7 @@ use super::error::{
 use super::messages::{BatchHeader, ControlKind, ControlMessage, NormaliserStats, Transition, WeightsHeader};
 use super::node::{iceoryx2_config, open_node, RunId};
 use super::services::{self, event, name, BatchService, Contract, ControlService, EventService, WeightsService};
-use super::validate::{check_batch, BatchRules, Reject, RejectCounts, RejectKind};
+use super::validate::{all_finite, check_batch, BatchRules, Reject, RejectCounts, RejectKind};
 use super::wait::{drain, wait_for_events, Wake};
 
 type WeightsLoan = SampleMutUninit<ipc::Service, [MaybeUninit<f32>], WeightsHeader>;
@@ -279,6 +279,8 @@ impl LearnerPort {
     /// Publishes weights `version` (strictly increasing) with their layout
     /// fingerprint and normaliser; every actor, also one that connects
     /// later, gets them. Batches are then checked against this version.
+    /// Weights with a NaN or infinity are refused
+    /// ([`PublishWeightsError::NotFinite`]).
     pub fn publish_weights(
         &mut self,
         version: u64,
@@ -336,6 +338,10 @@ impl LearnerPort {
             loan_time_ns,
         };
         let sample = fill(sample);
+        // Checked once here, so actors need not scan every weight again.
+        if !all_finite(sample.payload()) {
+            return Err(PublishWeightsError::NotFinite { version });
+        }
         sample.send().map_err(|cause| PublishWeightsError::Send { version, cause })?;
         self.current_version = Some(version);
         self.notify_actors(event::WEIGHTS);

@@ -62,6 +62,9 @@
 //! assert!(learner.receive().unwrap().is_none());
 //! assert_eq!(learner.stats().rejected.get(RejectKind::FuturePolicy), 1);
 //!
+//! // Weights with a NaN are refused before they reach any actor.
+//! assert!(learner.publish_weights(2, 0xabc, &NormaliserStats::default(), &[f32::NAN]).is_err());
+//!
 //! // Stop reaches every actor (and actors that connect later).
 //! learner.send_stop().unwrap();
 //! assert_eq!(actor.poll_control().unwrap(), Some(Control::Stop));

@@ -263,8 +263,11 @@ pub fn check_policy_version(version: u64, max_lag: u64, current: Option<u64>) ->
     Ok(())
 }
 
-/// Checks a weights message: fingerprint, sizes, finite numbers, a
-/// non-negative variance and count.
+/// Checks a weights message's header against its slice: fingerprint,
+/// sizes, finite normaliser statistics, a non-negative variance and count.
+/// The weights themselves are checked once, by the learner before it
+/// publishes them ([`all_finite`]), not again by every actor: that would
+/// read every weight once per subscriber.
 pub fn check_weights(
     header: &WeightsHeader,
     weights: &[f32],
@@ -300,9 +303,6 @@ pub fn check_weights(
     if n.mean[observation_dim.min(MAX_OBSERVATION_DIM)..].iter().any(|v| *v != 0.0) {
         return Err(Reject::new(K::Malformed, "normaliser mean is set beyond the observation dimension"));
     }
-    if !all_finite(weights) {
-        return Err(Reject::new(K::NotFinite, "a weight is not finite"));
-    }
     Ok(())
 }
 
@@ -312,9 +312,9 @@ fn finite(x: f32) -> bool {
     x.to_bits() & 0x7f80_0000 != 0x7f80_0000
 }
 
-/// True if every value of `values` is finite, scanning in blocks without
-/// branches inside a block.
-fn all_finite(values: &[f32]) -> bool {
+/// True if every value of `values` is finite (no NaN, no infinity),
+/// scanning in blocks without branches inside a block.
+pub fn all_finite(values: &[f32]) -> bool {
     values.chunks(1024).all(|block| block.iter().fold(true, |ok, x| ok & finite(*x)))
 }
 
