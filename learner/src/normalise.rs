@@ -1,0 +1,147 @@
+//! The learner's normalisers: observations (shipped to the actors with the
+//! weights) and rewards (learner only).
+
+use std::collections::HashMap;
+
+use grasp_protocol::config::PpoConfig;
+use grasp_protocol::policy::{ObservationNormaliser, RunningStatistics};
+
+use crate::rollout::Fragment;
+
+/// Observation normalisation by running mean and variance, or none.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObservationNormalisation {
+    /// The normaliser, `None` when `ppo.observation_normalisation.enabled` is false.
+    pub normaliser: Option<ObservationNormaliser>,
+}
+
+impl ObservationNormalisation {
+    /// Fresh statistics (count 0) for `observation_dim`-entry observations.
+    pub fn new(config: &PpoConfig, observation_dim: usize) -> Self {
+        Self { normaliser: config.observation_normaliser(RunningStatistics::new(observation_dim)) }
+    }
+
+    /// Normalises row-major raw observations in place (nothing when off).
+    pub fn normalise_rows(&self, rows: &mut [f32]) {
+        if let Some(n) = &self.normaliser {
+            n.normalise_rows_in_place(rows);
+        }
+    }
+
+    /// Adds raw observations to the statistics (nothing when off).
+    pub fn update(&mut self, raw_rows: &[f32]) {
+        if let Some(n) = &mut self.normaliser {
+            n.statistics.update_from_rows(raw_rows);
+        }
+    }
+}
+
+/// Reward scaling by the running standard deviation of the discounted return
+/// (the report's reward normalisation; gymnasium's `NormalizeReward`):
+/// per environment, G ← γ·G + r (G ← 0 after an episode ends); the running
+/// variance of G is updated every step, and the reward is divided by
+/// √(Var(G) + ε), then clipped to ±clip. The mean is not subtracted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RewardScaler {
+    /// Off: rewards pass unchanged.
+    pub enabled: bool,
+    /// γ of the discounted return.
+    pub discount: f64,
+    /// Scaled rewards are clipped to ±this.
+    pub clip: f64,
+    /// Added to the variance.
+    pub epsilon: f64,
+    /// Running statistics of G over all environments.
+    pub statistics: RunningStatistics,
+    /// G per environment stream (not checkpointed: restarts at 0 on resume).
+    pub returns: HashMap<u64, f64>,
+}
+
+impl RewardScaler {
+    /// A scaler with no data yet.
+    pub fn new(config: &PpoConfig) -> Self {
+        let c = &config.reward_normalisation;
+        Self {
+            enabled: c.enabled,
+            discount: config.discount,
+            clip: c.clip,
+            epsilon: c.epsilon,
+            statistics: RunningStatistics::new(1),
+            returns: HashMap::new(),
+        }
+    }
+
+    /// The scaled rewards of `fragment`, updating the running statistics.
+    pub fn scale_fragment(&mut self, fragment: &Fragment) -> Vec<f64> {
+        if !self.enabled {
+            return fragment.rewards.iter().map(|&r| f64::from(r)).collect();
+        }
+        let g = self.returns.entry(fragment.env_id).or_insert(0.0);
+        let mut out = Vec::with_capacity(fragment.len());
+        for t in 0..fragment.len() {
+            let r = f64::from(fragment.rewards[t]);
+            *g = self.discount * *g + r;
+            self.statistics.update_scalar(*g);
+            let scaled = r / (self.statistics.var[0] + self.epsilon).sqrt();
+            out.push(scaled.clamp(-self.clip, self.clip));
+            if fragment.terminated[t] || fragment.truncated[t] {
+                *g = 0.0;
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rollout::Fragment;
+
+    fn fragment(env_id: u64, rewards: &[f32], terminated: &[bool]) -> Fragment {
+        let n = rewards.len();
+        Fragment {
+            env_id,
+            observations: vec![0.0; n],
+            actions: vec![0.0; 2 * n],
+            log_probs: vec![0.0; n],
+            rewards: rewards.to_vec(),
+            terminated: terminated.to_vec(),
+            truncated: vec![false; n],
+            policy_versions: vec![0; n],
+            bootstraps: Vec::new(),
+        }
+    }
+
+    /// γ = 0.5, rewards 2, 4 | (episode ends) 8: discounted returns G = 2, 5, then 8
+    /// after the reset. Each reward is divided by the std of the G seen so far.
+    #[test]
+    fn rewards_are_divided_by_the_running_std_of_the_discounted_return() {
+        let mut scaler = RewardScaler {
+            enabled: true,
+            discount: 0.5,
+            clip: 100.0,
+            epsilon: 1e-8,
+            statistics: RunningStatistics::new(1),
+            returns: HashMap::new(),
+        };
+        let out = scaler.scale_fragment(&fragment(7, &[2.0, 4.0, 8.0], &[false, true, false]));
+        let var = |g: &[f64]| {
+            let m = g.iter().sum::<f64>() / g.len() as f64;
+            g.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / g.len() as f64
+        };
+        let expected = [
+            2.0 / (var(&[2.0]) + 1e-8).sqrt(),
+            4.0 / (var(&[2.0, 5.0]) + 1e-8).sqrt(),
+            8.0 / (var(&[2.0, 5.0, 8.0]) + 1e-8).sqrt(),
+        ];
+        // The first step's variance is 0: 2 / sqrt(1e-8) is clipped to 100.
+        assert_eq!(out[0], 100.0);
+        for t in 1..3 {
+            assert!((out[t] - expected[t]).abs() < 1e-9, "t={t}: {} vs {}", out[t], expected[t]);
+        }
+        // The return is not carried across the episode end, but is across fragments.
+        assert_eq!(scaler.returns[&7], 8.0);
+        scaler.scale_fragment(&fragment(7, &[1.0], &[false]));
+        assert_eq!(scaler.returns[&7], 5.0);
+    }
+}
