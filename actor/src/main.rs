@@ -14,7 +14,7 @@ use clap::{Parser, Subcommand};
 
 use grasp_actor::env::Environment;
 use grasp_actor::eval::evaluate;
-use grasp_actor::policy::{Policy, RandomPolicy, ScriptedPolicy, ZeroPolicy};
+use grasp_actor::policy::{LearnedPolicy, Policy, RandomPolicy, ScriptedPolicy, ZeroPolicy};
 use grasp_actor::trace::TraceWriter;
 use grasp_protocol::config::Config;
 use grasp_protocol::logging::{self, LogArgs};
@@ -89,10 +89,11 @@ fn make_policy(name: &str, config: &Config) -> anyhow::Result<Box<dyn Policy>> {
         }
         "scripted" => Box::new(ScriptedPolicy::new(&config.scripted, config.physics.control_period_s)),
         path => {
-            return Err(BadInput(format!(
-                "{path}: not a policy name (scripted, zero, random) and weights files are not readable yet"
-            ))
-            .into())
+            let learned = LearnedPolicy::load(std::path::Path::new(path), config).map_err(|e| {
+                BadInput(format!("{e} (--policy takes scripted, zero, random, or a weights file written by the learner)"))
+            })?;
+            tracing::info!(path, policy_version = learned.policy_version(), "loaded a learned policy");
+            Box::new(learned)
         }
     })
 }

@@ -116,3 +116,50 @@ fn json_logs_are_one_object_per_line() {
     let v: serde_json::Value = serde_json::from_str(line).expect("a JSON log line");
     assert!(v.get("level").is_some() && v.get("timestamp").is_some(), "{v}");
 }
+
+/// Writes a policy file in the report preset's layout whose mean action
+/// turns the collar at `omega` rad/s and stands still along y: the network's
+/// weights are zero but the output layer's bias.
+fn constant_policy_file(dir: &std::path::Path, omega: f32) -> std::path::PathBuf {
+    use grasp_protocol::config::Config;
+    use grasp_protocol::policy::PolicySnapshot;
+    let config = Config::load(&config_path("report.toml")).unwrap();
+    let layout = config.ppo.policy_layout(config.observation.preset.dim());
+    let mut weights = vec![0.0f32; layout.param_count()];
+    let bias = layout
+        .tensors()
+        .into_iter()
+        .filter(|t| t.name.contains("bias") && t.len == 2)
+        .last()
+        .expect("an output bias of the action's size");
+    weights[bias.offset + 1] = omega;
+    let snapshot = PolicySnapshot::from_parts(layout, weights, None, 7).unwrap();
+    let path = dir.join("policy.safetensors");
+    snapshot.save(&path).unwrap();
+    path
+}
+
+#[test]
+fn eval_runs_a_learned_policy_from_a_weights_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = constant_policy_file(dir.path(), 0.0);
+    let config = config_path("report.toml");
+    let out = actor(&["eval", "--config", config.to_str().unwrap(), "--policy", file.to_str().unwrap(), "--episodes", "1"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // A policy that stands still never picks the cuboid and runs into the time limit.
+    assert_eq!(summary["successes"], 0);
+    assert_eq!(summary["ends"]["time_limit"], 1);
+}
+
+#[test]
+fn a_corrupt_weights_file_exits_2_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = constant_policy_file(dir.path(), 0.0);
+    let bytes = std::fs::read(&file).unwrap();
+    std::fs::write(&file, &bytes[..bytes.len() / 2]).unwrap();
+    let config = config_path("report.toml");
+    let out = actor(&["eval", "--config", config.to_str().unwrap(), "--policy", file.to_str().unwrap(), "--episodes", "1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("policy.safetensors"));
+}

@@ -1,10 +1,12 @@
 //! What chooses the actions: `zero`, `random`, `scripted`, or a learned
 //! policy read from a weights file.
 
+mod learned;
 mod random;
 mod scripted;
 mod zero;
 
+pub use learned::LearnedPolicy;
 pub use random::RandomPolicy;
 pub use scripted::ScriptedPolicy;
 pub use zero::ZeroPolicy;

@@ -28,7 +28,10 @@ pub use error::{ConfigLoadError, InvalidValue};
 pub use observation::{ObservationConfig, ObservationPreset, ACTION_DIM, FULL_OBSERVATION_FIELDS, MAX_OBSERVATION_DIM};
 pub use path::PathConfig;
 pub use physics::{PhysicsConfig, MAX_PHYSICS_DT_S};
-pub use ppo::PpoConfig;
+pub use ppo::{
+    InitialisationConfig, NormalisationConfig, PolicyNetworkConfig, PpoConfig, RunConfig, StdParameterisationName,
+    ValueNetworkConfig,
+};
 pub use reward::RewardConfig;
 pub use scene::SceneConfig;
 pub use scripted::ScriptedConfig;
