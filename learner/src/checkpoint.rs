@@ -164,11 +164,13 @@ pub fn save(learner: &Learner, folder: &Path, score: Option<f64>) -> Result<Path
     for spec in learner.model.value_layout.tensors("value", 0) {
         tensors.push(NamedTensor::f32(spec.name, spec.shape, value[spec.offset..spec.offset + spec.len].to_vec()));
     }
-    for (i, which) in ["policy", "value"].iter().enumerate() {
-        let m = flat(&learner.adam.first_moments[i]);
-        let v = flat(&learner.adam.second_moments[i]);
-        tensors.push(NamedTensor::f32(format!("adam.first_moment.{which}"), vec![m.len()], m));
-        tensors.push(NamedTensor::f32(format!("adam.second_moment.{which}"), vec![v.len()], v));
+    // Adam's moments, cut like the parameters: the policy's part, then the value network's.
+    let (first, second) = (flat(&learner.adam.first_moments[0]), flat(&learner.adam.second_moments[0]));
+    let p = learner.model.policy_len();
+    for (which, range) in [("policy", 0..p), ("value", p..first.len())] {
+        let len = range.len();
+        tensors.push(NamedTensor::f32(format!("adam.first_moment.{which}"), vec![len], first[range.clone()].to_vec()));
+        tensors.push(NamedTensor::f32(format!("adam.second_moment.{which}"), vec![len], second[range].to_vec()));
     }
     tensors.push(NamedTensor::f64("adam.steps", vec![1], vec![learner.adam.steps as f64]));
     let r = &learner.reward_scaler.statistics;
@@ -304,8 +306,8 @@ pub fn load(json_path: &Path, config: &Config) -> Result<Learner, CheckpointLoad
     let mut adam =
         Adam::new(&learner.model.parameters(), config.ppo.adam_beta1, config.ppo.adam_beta2, config.ppo.adam_epsilon);
     adam.steps = adam_steps as u64;
-    adam.first_moments = moments.iter().map(|(m, _)| Tensor::from_slice(m)).collect();
-    adam.second_moments = moments.iter().map(|(_, v)| Tensor::from_slice(v)).collect();
+    adam.first_moments = vec![Tensor::from_slice(&[moments[0].0.as_slice(), &moments[1].0].concat())];
+    adam.second_moments = vec![Tensor::from_slice(&[moments[0].1.as_slice(), &moments[1].1].concat())];
     learner.adam = adam;
     learner.observation_normalisation = ObservationNormalisation { normaliser };
     learner.reward_scaler = RewardScaler { statistics: reward_statistics, ..RewardScaler::new(&config.ppo) };

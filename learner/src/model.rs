@@ -1,26 +1,38 @@
 //! The tch model: policy and value networks whose parameters ARE the flat
 //! vectors of `protocol`'s layouts.
 //!
-//! Each network is one leaf tensor (`requires_grad`); every layer's weight
-//! and bias are views (`narrow` + `view`) into it at the offsets
+//! Both networks live in one leaf tensor (`requires_grad`): the policy's flat
+//! vector followed by the value network's. Every layer's weight and bias are
+//! views into it (one `split_with_sizes` per forward pass) at the offsets
 //! [`MlpLayout::layers`] gives. So exporting the policy for the actors is a
-//! copy of one tensor, the optimiser updates two tensors, and the
-//! pure-Rust forward pass in `protocol` reads exactly what this model trained.
+//! copy of its slice, the optimiser and the gradient norm work on one tensor
+//! (few libtorch calls per minibatch), and the pure-Rust forward pass in
+//! `protocol` reads exactly what this model trained.
 
 use grasp_protocol::policy::{Activation, MlpLayout, PolicyLayout, StdParameterisation};
 use tch::{Kind, Tensor};
 
-/// The policy's flat parameters and the value network's, with their layouts.
+/// The policy's and the value network's flat parameters, with their layouts.
 #[derive(Debug)]
 pub struct ActorCritic {
     /// Where each policy weight sits (shared with the actors).
     pub policy_layout: PolicyLayout,
     /// Where each value weight sits (learner only).
     pub value_layout: MlpLayout,
-    /// `[policy_layout.param_count()]` f32, requires grad.
-    pub policy_params: Tensor,
-    /// `[value_layout.param_count()]` f32, requires grad.
-    pub value_params: Tensor,
+    /// `[policy_layout.param_count() + value_layout.param_count()]` f32,
+    /// requires grad: the policy's flat vector, then the value network's.
+    pub params: Tensor,
+}
+
+/// The forward pass of both networks on one batch.
+#[derive(Debug)]
+pub struct Forward {
+    /// Mean action `[n, action_dim]`.
+    pub mean: Tensor,
+    /// Log-std `[n, action_dim]`.
+    pub log_std: Tensor,
+    /// V `[n]`.
+    pub value: Tensor,
 }
 
 /// `MLP(x)` for a batch `x` of `[n, input_dim]`, weights read from `params`
@@ -60,25 +72,43 @@ pub fn mlp_forward_parts(parts: &[Tensor], layout: &MlpLayout, x: &Tensor) -> Te
 }
 
 impl ActorCritic {
-    /// A model with the given flat weights (copied into new leaf tensors).
+    /// A model with the given flat weights (copied into a new leaf tensor).
     pub fn from_flat(policy_layout: PolicyLayout, value_layout: MlpLayout, policy: &[f32], value: &[f32]) -> Self {
         assert_eq!(policy.len(), policy_layout.param_count(), "policy weights do not fit the policy layout");
         assert_eq!(value.len(), value_layout.param_count(), "value weights do not fit the value layout");
         Self {
-            policy_params: Tensor::from_slice(policy).set_requires_grad(true),
-            value_params: Tensor::from_slice(value).set_requires_grad(true),
+            params: Tensor::from_slice(&[policy, value].concat()).set_requires_grad(true),
             policy_layout,
             value_layout,
         }
     }
 
-    /// The Gaussian's mean `[n, action_dim]` and log-std `[n, action_dim]`
-    /// for normalised observations `[n, observation_dim]`.
-    pub fn policy_forward(&self, obs: &Tensor) -> (Tensor, Tensor) {
+    /// Number of policy entries at the front of [`params`](Self::params).
+    pub fn policy_len(&self) -> usize {
+        self.policy_layout.param_count()
+    }
+
+    /// `params` cut into the policy's layer tensors (then its log-std vector,
+    /// if state-independent) and the value network's layer tensors.
+    fn split(&self) -> (Vec<Tensor>, Vec<Tensor>) {
+        let sizes = |layout: &MlpLayout| -> Vec<i64> {
+            layout.layers().iter().flat_map(|l| [l.weight_len() as i64, l.output as i64]).collect()
+        };
+        let mut all = sizes(&self.policy_layout.mlp());
+        if self.policy_layout.log_std_offset().is_some() {
+            all.push(self.policy_layout.action_dim as i64);
+        }
+        let policy_parts = all.len();
+        all.extend(sizes(&self.value_layout));
+        let mut parts = self.params.split_with_sizes(all.as_slice(), 0);
+        let value = parts.split_off(policy_parts);
+        (parts, value)
+    }
+
+    fn policy_head(&self, parts: &[Tensor], obs: &Tensor) -> (Tensor, Tensor) {
         let a = self.policy_layout.action_dim as i64;
         let mlp = self.policy_layout.mlp();
-        let parts = split_layers(&self.policy_params, &mlp);
-        let out = mlp_forward_parts(&parts, &mlp, obs);
+        let out = mlp_forward_parts(parts, &mlp, obs);
         match self.policy_layout.std {
             StdParameterisation::StateIndependent => {
                 // The log-std vector is what follows the MLP's weights.
@@ -93,24 +123,37 @@ impl ActorCritic {
         }
     }
 
+    /// The Gaussian's mean `[n, action_dim]` and log-std `[n, action_dim]`
+    /// for normalised observations `[n, observation_dim]`.
+    pub fn policy_forward(&self, obs: &Tensor) -> (Tensor, Tensor) {
+        self.policy_head(&self.split().0, obs)
+    }
+
     /// V for normalised observations `[n, observation_dim]`, shape `[n]`.
     pub fn value_forward(&self, obs: &Tensor) -> Tensor {
-        mlp_forward(&self.value_params, &self.value_layout, obs).squeeze_dim(1)
+        mlp_forward_parts(&self.split().1, &self.value_layout, obs).squeeze_dim(1)
+    }
+
+    /// Both networks on one batch (one split of the parameters).
+    pub fn forward(&self, obs: &Tensor) -> Forward {
+        let (policy, value) = self.split();
+        let (mean, log_std) = self.policy_head(&policy, obs);
+        Forward { mean, log_std, value: mlp_forward_parts(&value, &self.value_layout, obs).squeeze_dim(1) }
     }
 
     /// The policy's flat weights, as shipped to the actors.
     pub fn policy_flat(&self) -> Vec<f32> {
-        flat(&self.policy_params)
+        flat(&self.params.narrow(0, 0, self.policy_len() as i64))
     }
 
     /// The value network's flat weights.
     pub fn value_flat(&self) -> Vec<f32> {
-        flat(&self.value_params)
+        flat(&self.params.narrow(0, self.policy_len() as i64, self.value_layout.param_count() as i64))
     }
 
-    /// The parameters the optimiser updates, policy first.
-    pub fn parameters(&self) -> [&Tensor; 2] {
-        [&self.policy_params, &self.value_params]
+    /// The parameters the optimiser updates.
+    pub fn parameters(&self) -> [&Tensor; 1] {
+        [&self.params]
     }
 }
 

@@ -42,16 +42,16 @@ fn round_trip_restores_every_part_of_the_learner() {
     assert_eq!(back.model.policy_flat(), learner.model.policy_flat());
     assert_eq!(back.model.value_flat(), learner.model.value_flat());
     assert_eq!(back.adam.steps, learner.adam.steps);
-    for i in 0..2 {
-        assert_eq!(
-            grasp_learner::model::flat(&back.adam.first_moments[i]),
-            grasp_learner::model::flat(&learner.adam.first_moments[i])
-        );
-        assert_eq!(
-            grasp_learner::model::flat(&back.adam.second_moments[i]),
-            grasp_learner::model::flat(&learner.adam.second_moments[i])
-        );
-    }
+    let moments = |l: &Learner| {
+        let flat = grasp_learner::model::flat;
+        (
+            l.adam.first_moments.iter().map(flat).collect::<Vec<_>>(),
+            l.adam.second_moments.iter().map(flat).collect::<Vec<_>>(),
+        )
+    };
+    let (first, second) = moments(&learner);
+    assert!(first[0].iter().any(|m| *m != 0.0) && second[0].iter().any(|v| *v != 0.0));
+    assert_eq!(moments(&back), (first, second));
     assert_eq!(back.observation_normalisation, learner.observation_normalisation);
     assert_eq!(back.reward_scaler.statistics, learner.reward_scaler.statistics);
     // The actors' loader reads the same file without libtorch.

@@ -8,7 +8,7 @@ use tch::{Kind, Tensor};
 
 use super::adam::{clip_grad_norm, global_grad_norm, zero_grad, Adam};
 use super::loss::{clipped_surrogate_loss, value_loss};
-use crate::model::{gaussian_entropy, gaussian_log_prob, ActorCritic};
+use crate::model::{gaussian_entropy, gaussian_log_prob, ActorCritic, Forward};
 
 /// One iteration's training data, flattened over fragments.
 #[derive(Debug)]
@@ -92,7 +92,7 @@ pub fn ppo_update(
             let mut advantages = slice(&e_advantages);
 
             // The probability ratio r = π_θ(a|s) / π_old(a|s), through logs.
-            let (mean, log_std) = model.policy_forward(&obs);
+            let Forward { mean, log_std, value: values } = model.forward(&obs);
             let new_log_probs = gaussian_log_prob(&mean, &log_std, &actions);
             let log_ratio = &new_log_probs - &old_log_probs;
             let ratio = log_ratio.exp();
@@ -113,7 +113,6 @@ pub fn ppo_update(
             let policy_loss = clipped_surrogate_loss(&ratio, &advantages, config.clip_epsilon);
 
             // The value loss, MSE, optionally clipped around the old values.
-            let values = model.value_forward(&obs);
             let value_clip = config.clip_value_loss.then_some(config.value_clip_epsilon);
             let v_loss = value_loss(&values, &returns, &old_values, value_clip);
 
