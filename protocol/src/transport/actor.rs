@@ -171,20 +171,6 @@ impl ActorPort {
         let learner_wakeup = services::learner_wakeup_service(&node, &contract).map_err(service_err)?;
         let actor_wakeup = services::actor_wakeup_service(&node, &contract).map_err(service_err)?;
 
-        // Subscribers and the listener first: the notifier's creation tells
-        // the learner to serve the newest weights to them.
-        let weights = weights_service
-            .subscriber_builder()
-            .create()
-            .map_err(|cause| port_err(PortCreateError::Subscriber { service: name::WEIGHTS, cause }))?;
-        let control = control_service
-            .subscriber_builder()
-            .create()
-            .map_err(|cause| port_err(PortCreateError::Subscriber { service: name::CONTROL, cause }))?;
-        let wakeup = actor_wakeup
-            .listener_builder()
-            .create()
-            .map_err(|cause| port_err(PortCreateError::Listener { service: name::ACTOR_WAKEUP, cause }))?;
         let timeout = Duration::from_millis(t.batch_send_timeout_ms);
         let make_publisher = || {
             batches
@@ -217,6 +203,26 @@ impl ActorPort {
             .default_event_id(event::BATCH)
             .create()
             .map_err(|cause| port_err(PortCreateError::Notifier { service: name::LEARNER_WAKEUP, cause }))?;
+        // The publisher exists before anything can deliver weights to this
+        // actor: the learner connects to an actor's publisher before it
+        // serves it weights, so the first batches never meet an unconnected
+        // subscriber (iceoryx2 drops those when the queue is full).
+        let weights = weights_service
+            .subscriber_builder()
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Subscriber { service: name::WEIGHTS, cause }))?;
+        let control = control_service
+            .subscriber_builder()
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Subscriber { service: name::CONTROL, cause }))?;
+        let wakeup = actor_wakeup
+            .listener_builder()
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Listener { service: name::ACTOR_WAKEUP, cause }))?;
+        // Now tell the learner to connect and serve the newest weights.
+        if let Err(e) = learner_notifier.notify_with_custom_event_id(event::PEER_JOINED) {
+            tracing::warn!(actor_id, error = ?e, "cannot tell the learner this actor joined");
+        }
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
             .map_err(|cause| port_err(PortCreateError::WaitSet { cause }))?;

@@ -326,6 +326,8 @@ impl LearnerPort {
         if let Some(last) = self.current_version.filter(|last| version <= *last) {
             return Err(PublishWeightsError::VersionNotNewer { version, last });
         }
+        // Actors that get these weights may publish at once: be connected.
+        self.connect_publishers();
         let loan_time_ns = monotonic_ns();
         let mut sample =
             self.weights.loan_slice_uninit(count).map_err(|cause| PublishWeightsError::Loan { count, cause })?;
@@ -410,8 +412,8 @@ impl LearnerPort {
     }
 
     /// Serves actors that joined since the last call (they get the newest
-    /// weights and control history) and removes dead processes' resources
-    /// when due. Non-blocking. [`wait`](Self::wait) and
+    /// weights and control history), connects to their batch publishers,
+    /// and removes dead processes' resources when due. Non-blocking. [`wait`](Self::wait) and
     /// [`receive`](Self::receive) do this too; a learner busy elsewhere
     /// (a long PPO update) should call it every
     /// `transport.cleanup_interval_ms` or so, since iceoryx2 hands a late
@@ -421,6 +423,16 @@ impl LearnerPort {
             self.serve_late_joiners();
         }
         self.handle_events();
+        self.connect_publishers();
+    }
+
+    /// Connects to new actors' batch publishers. Until the subscriber has
+    /// connected, an actor whose queue is full cannot wait for room:
+    /// iceoryx2 drops the batch instead, to avoid a deadlock.
+    fn connect_publishers(&self) {
+        if let Err(e) = self.batches.update_connections() {
+            tracing::warn!(error = ?e, "connecting to new batch publishers failed");
+        }
     }
 
     /// Subscribers of the weights (actors and others; a crashed one counts
@@ -440,9 +452,11 @@ impl LearnerPort {
         }
     }
 
-    /// Delivers the newest weights and control message to subscribers that
-    /// connected since the last send, now, and wakes the actors.
+    /// Connects to actors that joined since the last call, delivers the
+    /// newest weights and control message to them now, and wakes them.
     pub fn serve_late_joiners(&self) {
+        // First connect to their batch publishers: once served, they publish.
+        self.connect_publishers();
         if let Err(e) = self.weights.update_connections() {
             tracing::warn!(error = ?e, "connecting new weights subscribers failed");
         }

@@ -52,6 +52,9 @@ enum Role {
         /// Print every accepted batch as an event.
         #[arg(long)]
         events: bool,
+        /// Receive nothing for this long after `ready` (queues fill up).
+        #[arg(long, default_value_t = 0)]
+        busy_ms: u64,
     },
     /// Waits for weights, publishes `--batches` valid batches (`--pause-ms`
     /// apart), then waits for stop.
@@ -95,8 +98,8 @@ fn run() -> Result<()> {
     let config = Config::load(&args.config)?;
     let run = RunId::new(&args.run)?;
     match args.role {
-        Role::Learner { versions, accepted, rejected, events } => {
-            learner(&config, &run, versions, accepted, rejected, events)
+        Role::Learner { versions, accepted, rejected, events, busy_ms } => {
+            learner(&config, &run, versions, accepted, rejected, events, Duration::from_millis(busy_ms))
         }
         Role::Actor { id, batches, pause_ms } => actor(&config, &run, id, batches, Duration::from_millis(pause_ms)),
         Role::Watcher { id } => watcher(&config, &run, id),
@@ -124,7 +127,15 @@ fn emit(value: serde_json::Value) {
     let _ = out.flush();
 }
 
-fn learner(config: &Config, run: &RunId, versions: u64, accepted: u64, rejected: u64, events: bool) -> Result<()> {
+fn learner(
+    config: &Config,
+    run: &RunId,
+    versions: u64,
+    accepted: u64,
+    rejected: u64,
+    events: bool,
+    busy: Duration,
+) -> Result<()> {
     let mut port = LearnerPort::connect(config, run)?;
     for v in 1..=versions {
         port.publish_weights(v, 0x5eed, &NormaliserStats::default(), &vec![v as f32; 64])?;
@@ -141,6 +152,15 @@ fn learner(config: &Config, run: &RunId, versions: u64, accepted: u64, rejected:
         flag.store(true, Ordering::SeqCst);
     });
     emit(json!({"event": "ready"}));
+    if !busy.is_zero() {
+        // Like a learner in a long update: it serves late joiners but
+        // receives no batch, so the actors' queues fill up and they wait.
+        let until = std::time::Instant::now() + busy;
+        while std::time::Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+            port.poll();
+        }
+    }
     let mut seen: BTreeMap<u32, Vec<u64>> = BTreeMap::new();
     let mut last_cleaned = 0;
     let mut idle = Duration::ZERO;
@@ -265,6 +285,19 @@ fn forger(config: &Config, run: &RunId, id: u32, kinds: &[String]) -> Result<()>
     let publisher =
         batches.publisher_builder().initial_max_slice_len(n).create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     let notifier = wakeup.notifier_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    // Like an ActorPort: announce the publisher and wait until the learner
+    // serves weights, which it does only after connecting to the publisher
+    // (before that, iceoryx2 drops batches beyond the queue).
+    let weights = services::weights_service(&node, &contract)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    notifier.notify_with_custom_event_id(services::event::PEER_JOINED).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let start = std::time::Instant::now();
+    while weights.receive().map_err(|e| anyhow::anyhow!("{e:?}"))?.is_none() {
+        ensure!(start.elapsed() < IDLE_LIMIT, "forger: no weights within {IDLE_LIMIT:?}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
     let dim = contract.observation_dim;
     let mut sequence = 0;
     for kind in kinds {
