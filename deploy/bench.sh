@@ -11,6 +11,7 @@ cd "$(dirname "$0")/.."
 source deploy/env.sh
 
 config="${GRASP_BENCH_CONFIG:-assets/config/report.toml}"
+bin="${CARGO_TARGET_DIR:-target}/release"
 
 # Each group: the lines it prints, and the command that prints them.
 declare -A group_lines=(
@@ -21,9 +22,9 @@ declare -A group_lines=(
 group_order=(sim ppo ipc)
 group_command() {
   case "$1" in
-    sim) target/release/actor bench --config "$config" ;;
-    ppo) target/release/learner bench --config "$config" ;;
-    ipc) target/release/ipc-bench ;;
+    sim) "$bin/actor" bench --config "$config" ;;
+    ppo) "$bin/learner" bench --config "$config" ;;
+    ipc) "$bin/ipc-bench" ;;
   esac
 }
 
