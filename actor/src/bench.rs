@@ -24,10 +24,11 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// `physics_step_us`: one rapier step of the full scene with the cuboid on
-/// the end effector (median); `control_step_us`: one environment step
-/// (controller and all substeps, median); `env_steps_per_s`: environment steps
-/// per second on one core with the scripted policy, resets included.
+/// `physics_step_us`: one rapier step of the full scene with the cuboid held
+/// on the end effector (median); `control_step_us`: one environment step in
+/// the same state (controller, all substeps, judging, observation; median);
+/// `env_steps_per_s`: environment steps per second on one core with the
+/// scripted policy, resets included.
 pub fn run(env: &mut Environment, seconds_per_line: f64) -> Vec<BenchLine> {
     let config = env.config().clone();
     let mut scripted = ScriptedPolicy::new(&config.scripted, config.physics.control_period_s);
@@ -57,18 +58,25 @@ pub fn run(env: &mut Environment, seconds_per_line: f64) -> Vec<BenchLine> {
         );
     }
 
-    // physics_step_us
-    let mut samples = Vec::new();
+    // physics_step_us and control_step_us, in the same state: the cuboid held
+    // in the collar, the arm holding still (a zero action). Control steps and
+    // single physics steps alternate so that both see the same contacts.
+    let substeps = config.physics.substeps_per_control_step;
+    let (mut physics, mut control) = (Vec::new(), Vec::new());
     let start = Instant::now();
     while start.elapsed().as_secs_f64() < seconds_per_line {
         let t = Instant::now();
-        env.scene_mut().step();
-        samples.push(t.elapsed().as_secs_f64() * 1e6);
+        env.step([0.0, 0.0]);
+        control.push(t.elapsed().as_secs_f64() * 1e6);
+        for _ in 0..substeps {
+            let t = Instant::now();
+            env.scene_mut().step();
+            physics.push(t.elapsed().as_secs_f64() * 1e6);
+        }
     }
-    let physics = median(samples);
+    let (physics, control) = (median(physics), median(control));
 
-    // control_step_us and env_steps_per_s, with the scripted policy from resets.
-    let mut samples = Vec::new();
+    // env_steps_per_s: whole scripted episodes, resets included.
     let mut steps = 0u64;
     let start = Instant::now();
     let mut episode = 0;
@@ -78,10 +86,7 @@ pub fn run(env: &mut Environment, seconds_per_line: f64) -> Vec<BenchLine> {
         env.reset(seed);
         scripted.reset(seed);
         loop {
-            let action = scripted.act(env.observation());
-            let t = Instant::now();
-            let out = env.step(action);
-            samples.push(t.elapsed().as_secs_f64() * 1e6);
+            let out = env.step(scripted.act(env.observation()));
             steps += 1;
             if out.end.is_some() {
                 break;
@@ -91,7 +96,7 @@ pub fn run(env: &mut Environment, seconds_per_line: f64) -> Vec<BenchLine> {
     let elapsed = start.elapsed().as_secs_f64();
     vec![
         BenchLine { name: "physics_step_us", value: physics, unit: "us" },
-        BenchLine { name: "control_step_us", value: median(samples), unit: "us" },
+        BenchLine { name: "control_step_us", value: control, unit: "us" },
         BenchLine { name: "env_steps_per_s", value: steps as f64 / elapsed, unit: "steps/s" },
     ]
 }

@@ -90,7 +90,9 @@ fn make_policy(name: &str, config: &Config) -> anyhow::Result<Box<dyn Policy>> {
         "scripted" => Box::new(ScriptedPolicy::new(&config.scripted, config.physics.control_period_s)),
         path => {
             let learned = LearnedPolicy::load(std::path::Path::new(path), config).map_err(|e| {
-                BadInput(format!("{e} (--policy takes scripted, zero, random, or a weights file written by the learner)"))
+                BadInput(format!(
+                    "{e} (--policy takes scripted, zero, random, or a weights file written by the learner)"
+                ))
             })?;
             tracing::info!(path, policy_version = learned.policy_version(), "loaded a learned policy");
             Box::new(learned)
