@@ -26,7 +26,7 @@ fn the_report_preset_loads_and_resolves_the_robot_description() {
 #[test]
 fn an_unknown_key_is_named() {
     let dir = tempfile::tempdir().unwrap();
-    let text = report_text().replace("solver_iterations = 4", "solver_iterations = 4\nsolver_iteratoins = 4");
+    let text = report_text().replace("[physics]\n", "[physics]\nsolver_iteratoins = 4\n");
     let err = load_variant(dir.path(), &text).unwrap_err();
     let message = err.to_string();
     assert!(matches!(err, ConfigLoadError::Parse { .. }), "{message}");
