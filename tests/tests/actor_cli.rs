@@ -142,14 +142,26 @@ fn constant_policy_file(dir: &std::path::Path, omega: f32) -> std::path::PathBuf
 #[test]
 fn eval_runs_a_learned_policy_from_a_weights_file() {
     let dir = tempfile::tempdir().unwrap();
-    let file = constant_policy_file(dir.path(), 0.0);
+    let file = constant_policy_file(dir.path(), 0.5);
+    let trace = dir.path().join("trace.jsonl");
     let config = config_path("report.toml");
-    let out = actor(&["eval", "--config", config.to_str().unwrap(), "--policy", file.to_str().unwrap(), "--episodes", "1"]);
+    let out = actor(&[
+        "eval",
+        "--config",
+        config.to_str().unwrap(),
+        "--policy",
+        file.to_str().unwrap(),
+        "--episodes",
+        "1",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    // A policy that stands still never picks the cuboid and runs into the time limit.
-    assert_eq!(summary["successes"], 0);
-    assert_eq!(summary["ends"]["time_limit"], 1);
+    // The deterministic policy acts with the network's mean: here its output bias.
+    let first: serde_json::Value =
+        serde_json::from_str(std::fs::read_to_string(&trace).unwrap().lines().next().unwrap()).unwrap();
+    assert_eq!(first["info"]["action"]["omega_rad_s"], 0.5);
+    assert_eq!(first["info"]["action"]["v_y_m_s"], 0.0);
 }
 
 #[test]
@@ -159,7 +171,8 @@ fn a_corrupt_weights_file_exits_2_naming_it() {
     let bytes = std::fs::read(&file).unwrap();
     std::fs::write(&file, &bytes[..bytes.len() / 2]).unwrap();
     let config = config_path("report.toml");
-    let out = actor(&["eval", "--config", config.to_str().unwrap(), "--policy", file.to_str().unwrap(), "--episodes", "1"]);
+    let out =
+        actor(&["eval", "--config", config.to_str().unwrap(), "--policy", file.to_str().unwrap(), "--episodes", "1"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("policy.safetensors"));
 }
