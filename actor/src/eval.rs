@@ -53,12 +53,27 @@ pub fn evaluate(
     policy: &mut dyn Policy,
     episodes: u32,
     run_seed: u64,
+    trace: Option<&mut TraceWriter>,
+) -> std::io::Result<EvalReport> {
+    evaluate_range(env, policy, 0, episodes, run_seed, trace)
+}
+
+/// Runs episodes `first..first + episodes` of a run seeded with `run_seed`
+/// (episode i starts from [`episode_seed`]`(run_seed, i)`), so several
+/// actors can split one evaluation and together run exactly the episodes
+/// one actor would.
+pub fn evaluate_range(
+    env: &mut Environment,
+    policy: &mut dyn Policy,
+    first: u64,
+    episodes: u32,
+    run_seed: u64,
     mut trace: Option<&mut TraceWriter>,
 ) -> std::io::Result<EvalReport> {
     let mut ends = EndCounts::default();
     let (mut total_return, mut total_length) = (0.0, 0u64);
     for episode in 0..episodes {
-        let seed = episode_seed(run_seed, u64::from(episode));
+        let seed = episode_seed(run_seed, first + u64::from(episode));
         env.reset(seed);
         policy.reset(seed);
         let mut episode_return = 0.0;

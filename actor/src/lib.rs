@@ -6,7 +6,8 @@
 //! - [`control`]: the path and the resolved-rate controller;
 //! - [`env`]: reset, step, observation, the reward (the report's Table 1);
 //! - [`policy`]: zero, random, scripted and learned policies;
-//! - [`eval`] and [`trace`]: evaluation runs and per-step traces.
+//! - [`eval`] and [`trace`]: evaluation runs and per-step traces;
+//! - [`run`](mod@run): `actor run`, an actor of a distributed training run.
 #![warn(missing_docs)]
 
 pub mod bench;
@@ -15,5 +16,6 @@ pub mod env;
 pub mod eval;
 pub mod policy;
 pub mod robot;
+pub mod run;
 pub mod scene;
 pub mod trace;

@@ -3,8 +3,14 @@
 //! - `actor eval --config FILE --policy scripted|zero|random|WEIGHTS_FILE --episodes N --seed S [--trace FILE]`
 //!   prints one JSON object: episodes, successes, success_rate, mean_return, mean_length.
 //! - `actor bench --config FILE` prints the simulation's benchmark lines.
+//! - `actor run --config FILE --run-id ID --actor-id N [--seed S] [--log-format json]`
+//!   joins training run ID as actor N (see `grasp_actor::run`), and prints
+//!   a JSON report when it ends.
 //!
-//! Exit status: 0 on success, 2 on bad input (command line, config, files), 1 otherwise.
+//! Exit status: 0 on success (for `run`: stopped by the learner or by
+//! SIGINT/SIGTERM), 3 for `run` when the learner was gone for
+//! `training.learner_gone_timeout_s`, 2 on bad input (command line, config,
+//! files), 1 otherwise.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -15,9 +21,11 @@ use clap::{Parser, Subcommand};
 use grasp_actor::env::Environment;
 use grasp_actor::eval::evaluate;
 use grasp_actor::policy::{LearnedPolicy, Policy, RandomPolicy, ScriptedPolicy, ZeroPolicy};
+use grasp_actor::run::{ActorRunError, ActorSettings, RunEnd};
 use grasp_actor::trace::TraceWriter;
 use grasp_protocol::config::Config;
 use grasp_protocol::logging::{self, LogArgs};
+use grasp_protocol::transport::{ConnectError, RunId};
 
 #[derive(Parser)]
 #[command(name = "actor", version, about = "grasp's actor: rapier episodes of a UR-10 picking a cuboid")]
@@ -48,6 +56,25 @@ enum Command {
         #[arg(long)]
         trace: Option<PathBuf>,
     },
+    /// Joins a training run as one actor: waits for the learner's weights,
+    /// collects and publishes trajectory batches, runs the evaluations the
+    /// learner asks for, and exits on the learner's stop (status 0), on
+    /// SIGINT/SIGTERM (0), or when no learner was connected for
+    /// `training.learner_gone_timeout_s` (3). Prints a JSON report on standard output.
+    Run {
+        /// The config file; the learner's and every actor's must be the same.
+        #[arg(long)]
+        config: PathBuf,
+        /// The run's id (letters, digits, `_`, `-`): the learner's `--run-id`.
+        #[arg(long)]
+        run_id: String,
+        /// This actor's id, `0..transport.max_actors`, unique in the run.
+        #[arg(long)]
+        actor_id: u32,
+        /// Seed of the sampling noise and the training episodes (default: `training.actor_seed`).
+        #[arg(long)]
+        seed: Option<u64>,
+    },
     /// Prints the simulation's benchmark lines (physics_step_us, control_step_us, env_steps_per_s).
     Bench {
         /// The config file.
@@ -71,11 +98,20 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             let bad_input = e.downcast_ref::<BadInput>().is_some();
+            if e.downcast_ref::<LearnerGone>().is_some() {
+                eprintln!("actor: {e:#}");
+                return ExitCode::from(3);
+            }
             eprintln!("actor: error: {e:#}");
             ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }
 }
+
+/// `actor run` ended because no learner was connected: exit status 3.
+#[derive(Debug, thiserror::Error)]
+#[error("no learner was connected for training.learner_gone_timeout_s = {0} s; exiting (status 3)")]
+struct LearnerGone(f64);
 
 fn load_config(path: &std::path::Path) -> anyhow::Result<Config> {
     Config::load(path).map_err(|e| BadInput(e.to_string()).into())
@@ -90,7 +126,9 @@ fn make_policy(name: &str, config: &Config) -> anyhow::Result<Box<dyn Policy>> {
         "scripted" => Box::new(ScriptedPolicy::new(&config.scripted, config.physics.control_period_s)),
         path => {
             let learned = LearnedPolicy::load(std::path::Path::new(path), config).map_err(|e| {
-                BadInput(format!("{e} (--policy takes scripted, zero, random, or a weights file written by the learner)"))
+                BadInput(format!(
+                    "{e} (--policy takes scripted, zero, random, or a weights file written by the learner)"
+                ))
             })?;
             tracing::info!(path, policy_version = learned.policy_version(), "loaded a learned policy");
             Box::new(learned)
@@ -117,6 +155,20 @@ fn run(command: Command) -> anyhow::Result<()> {
                 w.finish()?;
             }
             println!("{}", serde_json::to_string(&report)?);
+            Ok(())
+        }
+        Command::Run { config, run_id, actor_id, seed } => {
+            let config = load_config(&config)?;
+            let run = RunId::new(&run_id).map_err(|e| BadInput(e.to_string()))?;
+            let settings = ActorSettings { run, actor_id, seed: seed.unwrap_or(config.training.actor_seed) };
+            let report = grasp_actor::run::run(&config, &settings).map_err(|e| match e {
+                ActorRunError::Connect(ConnectError::ActorId { .. }) => anyhow::Error::from(BadInput(e.to_string())),
+                e => anyhow::Error::from(e),
+            })?;
+            println!("{}", serde_json::to_string(&report)?);
+            if report.end == RunEnd::LearnerGone {
+                return Err(LearnerGone(config.training.learner_gone_timeout_s).into());
+            }
             Ok(())
         }
         Command::Bench { config, seconds } => {

@@ -9,13 +9,17 @@
 //! - [`normalise`]: observation statistics (shipped with the weights) and
 //!   reward scaling;
 //! - [`ppo`]: [`ppo::gae`], [`ppo::loss`], [`ppo::adam`], [`ppo::update`];
+//! - [`ipc`]: the actors' source over iceoryx2; [`distributed`]: a whole
+//!   distributed run with evaluations and `summary.json`;
 //! - [`trainer`]: one iteration; [`run`]: a whole run with its artefacts
 //!   ([`metrics`], [`checkpoint`], [`plots`]); [`bench`](mod@bench): speed.
 #![warn(missing_docs)]
 
 pub mod bench;
 pub mod checkpoint;
+pub mod distributed;
 pub mod init;
+pub mod ipc;
 pub mod metrics;
 pub mod model;
 pub mod normalise;

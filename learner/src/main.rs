@@ -5,9 +5,11 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
+use grasp_learner::distributed::{train_distributed, StopReason};
 use grasp_learner::{bench, run, toy::PointReachSource};
 use grasp_protocol::config::Config;
 use grasp_protocol::logging::{self, LogArgs};
+use grasp_protocol::transport::RunId;
 
 /// grasp's PPO learner (CPU libtorch).
 #[derive(Debug, Parser)]
@@ -20,21 +22,39 @@ struct Cli {
 }
 
 /// Where `train` gets its samples.
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Source {
+    /// The product: `actor run` processes of the same run id, over iceoryx2
+    /// shared memory (grasp_learner::ipc). Writes DIR/summary.json at the end.
+    Ipc,
     /// TEST/DEMO ONLY: an in-process 1-D point that must reach a target
-    /// (grasp_learner::toy), not the grasping task. The actors' source over
-    /// iceoryx2 arrives with the distributed-training issue.
+    /// (grasp_learner::toy), not the grasping task.
     DemoPointReach,
 }
+
+/// How progress lines are printed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Progress {
+    /// `iteration 12/600  env_steps 6144 ...`.
+    Text,
+    /// One JSON object per line.
+    Json,
+}
+
+/// Interrupted by SIGINT/SIGTERM: exit status 130.
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted")]
+struct Interrupted;
 
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Trains with PPO, writing DIR/metrics.jsonl, DIR/checkpoints/ and DIR/plots/.
     ///
-    /// The only data source so far is `--source demo-point-reach`, an
-    /// in-process toy for tests and demos (not the grasping task); the
-    /// actors' source arrives with the distributed-training issue.
+    /// With `--source ipc` (the default) the samples come from `actor run`
+    /// processes started with the same `--run-id`; the learner also writes
+    /// DIR/evaluations.jsonl and, at the end, DIR/summary.json, and prints
+    /// one progress line per iteration on standard output. Exit status: 0
+    /// done, 130 interrupted (SIGINT/SIGTERM), 2 error.
     Train {
         /// The config file (e.g. assets/config/report.toml).
         #[arg(long)]
@@ -46,8 +66,18 @@ enum Command {
         #[arg(long)]
         resume: bool,
         /// Where samples come from (see above).
-        #[arg(long, value_enum)]
+        #[arg(long, value_enum, default_value_t = Source::Ipc)]
         source: Source,
+        /// The run's id (letters, digits, `_`, `-`), shared with its actors
+        /// (`--source ipc`); it names the run's iceoryx2 files.
+        #[arg(long)]
+        run_id: Option<String>,
+        /// Overrides `ppo.total_iterations` (the most iterations of the run).
+        #[arg(long)]
+        iterations: Option<u64>,
+        /// Progress lines on standard output: `text` for people, `json` for programs.
+        #[arg(long, value_enum, default_value_t = Progress::Text)]
+        progress: Progress,
         /// Environments of the demo source.
         #[arg(long, default_value_t = 8)]
         demo_envs: usize,
@@ -65,6 +95,7 @@ fn main() -> ExitCode {
     logging::init(cli.log.log_format);
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<Interrupted>().is_some() => ExitCode::from(130),
         Err(e) => {
             eprintln!("learner: error: {}", one_line(&e));
             ExitCode::from(2)
@@ -74,9 +105,19 @@ fn main() -> ExitCode {
 
 fn execute(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Train { config, run_dir, resume, source, demo_envs } => {
-            let config = Config::load(&config)?;
+        Command::Train { config: config_path, run_dir, resume, source, run_id, iterations, progress, demo_envs } => {
+            let mut config = Config::load(&config_path)?;
+            if let Some(n) = iterations {
+                anyhow::ensure!(n >= 1, "--iterations must be at least 1");
+                config.ppo.total_iterations = n;
+            }
+            if source == Source::Ipc {
+                let run_id = run_id.context("--source ipc needs --run-id ID (the id its actors were given)")?;
+                let run = RunId::new(&run_id)?;
+                return train_ipc(&config, &config_path, &run, &run_dir, resume, progress);
+            }
             let mut source = match source {
+                Source::Ipc => unreachable!("handled above"),
                 Source::DemoPointReach => {
                     tracing::warn!("training on the demo point-reach source, not the grasping task");
                     PointReachSource::new(demo_envs.max(1), config.observation.preset.dim(), config.ppo.seed)
@@ -104,6 +145,77 @@ fn execute(command: Command) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+fn train_ipc(
+    config: &Config,
+    config_path: &std::path::Path,
+    run: &RunId,
+    run_dir: &std::path::Path,
+    resume: bool,
+    progress: Progress,
+) -> anyhow::Result<()> {
+    use std::io::Write;
+    tracing::info!(run = %run, run_dir = %run_dir.display(), "waiting for actors");
+    let outcome = train_distributed(config, config_path, run, run_dir, resume, |p| {
+        let m = p.metrics;
+        let line = match progress {
+            Progress::Json => serde_json::json!({
+                "event": "iteration",
+                "iteration": m.iteration,
+                "max_iterations": p.max_iterations,
+                "policy_version": m.policy_version,
+                "env_steps": m.env_steps,
+                "episodes": m.charts.episodes,
+                "success_rate": m.charts.success_rate,
+                "return_mean": m.charts.episode_return_mean,
+                "samples_per_s": m.time.samples_per_s,
+                "policy_lag_mean": m.charts.policy_lag_mean,
+                "policy_lag_max": m.charts.policy_lag_max,
+                "eval": p.evaluation,
+                "wall_s": p.wall_s,
+            })
+            .to_string(),
+            Progress::Text => {
+                let opt = |v: Option<f64>, prec: usize| v.map_or("-".to_owned(), |v| format!("{v:.prec$}"));
+                let eval = p.evaluation.map_or(String::new(), |e| format!("  eval {:.2}", e.success_rate));
+                format!(
+                    "iteration {}/{}  env_steps {}  success {}  return {}  samples/s {:.0}  lag {:.1}  {:.0} s{eval}",
+                    m.iteration,
+                    p.max_iterations,
+                    m.env_steps,
+                    opt(m.charts.success_rate, 2),
+                    opt(m.charts.episode_return_mean, 1),
+                    m.time.samples_per_s,
+                    m.charts.policy_lag_mean,
+                    p.wall_s
+                )
+            }
+        };
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "{line}");
+        let _ = out.flush();
+    })
+    .with_context(|| format!("training in {}", run_dir.display()))?;
+    let s = &outcome.summary;
+    tracing::info!(
+        stop_reason = ?s.stop_reason,
+        iterations = s.iterations,
+        env_steps = s.env_steps,
+        wall_s = s.wall_s,
+        final_success_rate = s.final_eval.map(|e| e.success_rate),
+        batches_used = outcome.stats.batches_used,
+        batches_stale = outcome.stats.batches_stale,
+        summary = %run_dir.join("summary.json").display(),
+        "done"
+    );
+    if progress == Progress::Json {
+        println!("{}", serde_json::json!({ "event": "summary", "summary": s }));
+    }
+    if s.stop_reason == StopReason::Interrupted {
+        return Err(Interrupted.into());
+    }
+    Ok(())
 }
 
 /// The error and its causes on one line, each cause once (library errors

@@ -88,6 +88,23 @@ pub struct SourceError {
     pub message: String,
 }
 
+/// The result of evaluating a policy's deterministic action (the mean).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Evaluation {
+    /// The weights version evaluated.
+    pub policy_version: u64,
+    /// Episodes run.
+    pub episodes: u64,
+    /// Of those, successes.
+    pub successes: u64,
+    /// successes / episodes.
+    pub success_rate: f64,
+    /// Mean undiscounted return per episode (raw reward units).
+    pub mean_return: f64,
+    /// Mean episode length (steps).
+    pub mean_length: f64,
+}
+
 /// Where the learner's samples come from.
 pub trait RolloutSource {
     /// A short name for logs and errors.
@@ -96,6 +113,16 @@ pub trait RolloutSource {
     fn publish_policy(&mut self, policy: &PolicySnapshot) -> Result<(), SourceError>;
     /// Collects at least `min_steps` steps.
     fn collect(&mut self, min_steps: usize) -> Result<RolloutBatch, SourceError>;
+    /// Runs `episodes` evaluation episodes (indices `0..episodes`, fixed
+    /// seeds) of the published policy's mean action; `None` if this source
+    /// cannot evaluate.
+    fn evaluate(&mut self, episodes: u64) -> Result<Option<Evaluation>, SourceError> {
+        let _ = episodes;
+        Ok(None)
+    }
+    /// Called at least every epoch of a PPO update: a source that talks to
+    /// other processes serves them here (late joiners, clean-up).
+    fn keep_alive(&mut self) {}
 }
 
 /// A fragment that does not hold together.

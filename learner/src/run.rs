@@ -2,6 +2,7 @@
 //! `metrics.jsonl` (one line per iteration), `checkpoints/` (last K + best),
 //! `plots/` (PNG, redrawn every `ppo.run.plot_every_iterations`).
 
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use grasp_protocol::config::Config;
@@ -47,6 +48,14 @@ pub enum TrainError {
     /// Drawing a plot failed.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// What runs after an iteration (evaluation, its records) failed.
+    #[error("after iteration {iteration}: {message}")]
+    AfterIteration {
+        /// The iteration.
+        iteration: u64,
+        /// What failed, and the fix if known.
+        message: String,
+    },
 }
 
 /// The files of a run directory.
@@ -89,6 +98,26 @@ pub fn train(
     source: &mut dyn RolloutSource,
     mut on_iteration: impl FnMut(&IterationMetrics),
 ) -> Result<RunSummary, TrainError> {
+    train_with(config, run_dir, resume, source, |_, m, _| {
+        on_iteration(m);
+        Ok(ControlFlow::Continue(()))
+    })
+}
+
+/// As [`train`], but after every iteration (its metrics written)
+/// `after_iteration` sees the learner, the metrics and the source, and may
+/// end the run early with `ControlFlow::Break` (a checkpoint is written then).
+pub fn train_with(
+    config: &Config,
+    run_dir: &Path,
+    resume: bool,
+    source: &mut dyn RolloutSource,
+    mut after_iteration: impl FnMut(
+        &Learner,
+        &IterationMetrics,
+        &mut dyn RolloutSource,
+    ) -> Result<ControlFlow<()>, TrainError>,
+) -> Result<RunSummary, TrainError> {
     set_torch_threads(config);
     let dir = RunDir { root: run_dir.to_owned() };
     let run_dir_error = |message: String| TrainError::RunDir { path: run_dir.to_owned(), message };
@@ -118,8 +147,8 @@ pub fn train(
             .iterate(source)
             .map_err(|source| TrainError::Iteration { iteration: learner.iteration + 1, source })?;
         metrics::append(&dir.metrics(), &m)?;
-        on_iteration(&m);
-        let last = learner.iteration == config.ppo.total_iterations;
+        let flow = after_iteration(&learner, &m, source)?;
+        let last = learner.iteration == config.ppo.total_iterations || flow.is_break();
         if last || learner.iteration % run.checkpoint_every_iterations == 0 {
             checkpoint::save(&learner, &dir.checkpoints(), m.charts.episode_return_mean)?;
             checkpoint::prune(&dir.checkpoints(), run.keep_last_checkpoints as usize).map_err(|e| {
@@ -129,6 +158,9 @@ pub fn train(
         history.push(m);
         if last || learner.iteration % run.plot_every_iterations == 0 {
             plots::draw_all(&history, &dir.plots())?;
+        }
+        if flow.is_break() {
+            break;
         }
     }
     Ok(RunSummary { learner, history })

@@ -16,7 +16,7 @@ use crate::model::ActorCritic;
 use crate::normalise::{ObservationNormalisation, RewardScaler};
 use crate::ppo::adam::Adam;
 use crate::ppo::gae::{gae, GaeInputs};
-use crate::ppo::update::{explained_variance, ppo_update, step_size_at, PpoBatch};
+use crate::ppo::update::{explained_variance, ppo_update_with, step_size_at, PpoBatch};
 use crate::rollout::{FragmentError, RolloutBatch, RolloutSource, SourceError};
 
 /// A training iteration failed.
@@ -145,7 +145,7 @@ impl Learner {
         let batch = source.collect(self.config.ppo.samples_per_iteration as usize)?;
         let collect_s = start.elapsed().as_secs_f64();
         let update_start = Instant::now();
-        let (charts_partial, losses) = self.train_on(&batch)?;
+        let (charts_partial, losses) = self.train_on_with(&batch, &mut || source.keep_alive())?;
         let update_s = update_start.elapsed().as_secs_f64();
         source.publish_policy(&self.snapshot())?;
         let iteration_s = start.elapsed().as_secs_f64();
@@ -267,6 +267,15 @@ impl Learner {
     /// The learner's side of an iteration on an already collected batch:
     /// everything but collection and publication.
     pub fn train_on(&mut self, batch: &RolloutBatch) -> Result<(Charts, Losses), IterationError> {
+        self.train_on_with(batch, &mut || {})
+    }
+
+    /// As [`train_on`](Self::train_on), calling `between_epochs` after every PPO epoch.
+    pub fn train_on_with(
+        &mut self,
+        batch: &RolloutBatch,
+        between_epochs: &mut dyn FnMut(),
+    ) -> Result<(Charts, Losses), IterationError> {
         let targets = self.compute_targets(batch)?;
         let observation_dim = self.model.policy_layout.observation_dim;
         let action_dim = self.model.policy_layout.action_dim;
@@ -294,7 +303,7 @@ impl Learner {
         let step_size = step_size_at(&ppo, iteration);
         let mut rng = ChaCha8Rng::seed_from_u64(ppo.seed);
         rng.set_stream(iteration);
-        let stats = ppo_update(&self.model, &mut self.adam, &ppo_batch, &ppo, step_size, &mut rng);
+        let stats = ppo_update_with(&self.model, &mut self.adam, &ppo_batch, &ppo, step_size, &mut rng, between_epochs);
 
         // Now the observation statistics take in this batch; they ship with
         // the new weights.

@@ -25,6 +25,11 @@ impl LearnedPolicy {
         Ok(Self { snapshot, scratch: PolicyScratch::default(), mean: [0.0; ACTION_DIM], std: [0.0; ACTION_DIM] })
     }
 
+    /// The deterministic policy of `snapshot` (weights received over IPC).
+    pub fn from_snapshot(snapshot: PolicySnapshot) -> Self {
+        Self { snapshot, scratch: PolicyScratch::default(), mean: [0.0; ACTION_DIM], std: [0.0; ACTION_DIM] }
+    }
+
     /// The policy version the weights came from.
     pub fn policy_version(&self) -> u64 {
         self.snapshot.policy_version()

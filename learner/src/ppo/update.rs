@@ -69,6 +69,20 @@ pub fn ppo_update(
     step_size: f64,
     rng: &mut impl Rng,
 ) -> UpdateStats {
+    ppo_update_with(model, adam, batch, config, step_size, rng, &mut || {})
+}
+
+/// As [`ppo_update`], calling `between_epochs` after every epoch (a
+/// distributed learner serves its transport there during a long update).
+pub fn ppo_update_with(
+    model: &ActorCritic,
+    adam: &mut Adam,
+    batch: &PpoBatch,
+    config: &PpoConfig,
+    step_size: f64,
+    rng: &mut impl Rng,
+    between_epochs: &mut dyn FnMut(),
+) -> UpdateStats {
     let n = batch.len();
     let minibatch = (config.minibatch_size as usize).min(n).max(1);
     let params = model.parameters();
@@ -142,6 +156,7 @@ pub fn ppo_update(
             sums.grad_norm += grad_norm;
             sums.minibatches += 1;
         }
+        between_epochs();
     }
     let k = sums.minibatches.max(1) as f64;
     UpdateStats {

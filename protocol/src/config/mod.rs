@@ -15,6 +15,7 @@ mod ppo;
 mod reward;
 mod scene;
 mod scripted;
+mod training;
 mod transport;
 mod validate;
 
@@ -35,6 +36,7 @@ pub use ppo::{
 pub use reward::RewardConfig;
 pub use scene::SceneConfig;
 pub use scripted::ScriptedConfig;
+pub use training::TrainingConfig;
 pub use transport::TransportConfig;
 pub use validate::Validate;
 
@@ -63,6 +65,8 @@ pub struct Config {
     pub ppo: PpoConfig,
     /// Messages between actors and learner.
     pub transport: TransportConfig,
+    /// The distributed run: lag policy, evaluations, stopping.
+    pub training: TrainingConfig,
 }
 
 impl Config {
@@ -110,6 +114,17 @@ impl Validate for Config {
         self.scripted.validate("scripted")?;
         self.ppo.validate("ppo")?;
         self.transport.validate("transport")?;
+        self.training.validate("training")?;
+        if self.training.max_policy_lag > self.transport.max_policy_lag {
+            return Err(InvalidValue::new(
+                "training.max_policy_lag",
+                self.training.max_policy_lag,
+                format!(
+                    "must be at most transport.max_policy_lag = {} (batches older than that are rejected on arrival)",
+                    self.transport.max_policy_lag
+                ),
+            ));
+        }
         // The report puts the cuboid's centre at the path's minimum: the tool
         // point starts there.
         let start_z = self.path.z_at(self.path.vertex_y_m());

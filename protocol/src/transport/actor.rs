@@ -8,6 +8,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::port::BackpressureAction;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
@@ -19,13 +20,16 @@ use crate::config::{Config, ACTION_DIM, MAX_OBSERVATION_DIM};
 use super::cleanup::Cleaner;
 use super::clock::monotonic_ns;
 use super::error::{
-    ConnectError, LoanBatchError, PortCreateError, PublishBatchError, ReceiveMessageError, WaitError, WriteBatchError,
+    ConnectError, LoanBatchError, PortCreateError, PublishBatchError, PublishEvalResultError, ReceiveMessageError,
+    WaitError, WriteBatchError,
 };
 use super::messages::{
-    BatchHeader, ControlKind, ControlMessage, EpisodeStats, NormaliserStats, Transition, WeightsHeader,
+    BatchHeader, ControlKind, ControlMessage, EpisodeStats, EvalResult, NormaliserStats, Transition, WeightsHeader,
 };
 use super::node::{iceoryx2_config, open_node, RunId};
-use super::services::{self, event, name, BatchService, Contract, ControlService, EventService, WeightsService};
+use super::services::{
+    self, event, name, BatchService, Contract, ControlService, EvalResultService, EventService, WeightsService,
+};
 use super::validate::{check_weights, RejectCounts};
 use super::wait::{drain, wait_for_events, Wake};
 
@@ -62,14 +66,26 @@ pub enum StepEnd<'a> {
 pub enum Control {
     /// End the run: finish, drop the port, exit 0.
     Stop,
-    /// Run evaluation episodes (reserved for the evaluation issue).
+    /// Run evaluation episodes with the deterministic policy and answer
+    /// with [`ActorPort::publish_eval_result`].
     Evaluate {
         /// Id the answer carries.
         request_id: u64,
         /// The weights version to evaluate.
         policy_version: u64,
+        /// Index of the first episode (episode i is seeded from it).
+        first_episode: u64,
         /// Episodes to run.
         episodes: u64,
+    },
+    /// Collect `batches` batches with the weights `policy_version`, then
+    /// wait for newer weights (`u64::MAX`: without end); replaces any
+    /// earlier quota.
+    Collect {
+        /// The weights version the batches must come from.
+        policy_version: u64,
+        /// How many batches.
+        batches: u64,
     },
     /// A kind this build does not know (a newer learner); ignore it.
     Unknown {
@@ -139,6 +155,7 @@ pub struct ActorPort {
     weights: Subscriber<ipc::Service, [f32], WeightsHeader>,
     control: Subscriber<ipc::Service, ControlMessage, ()>,
     wakeup: Listener<ipc::Service>,
+    eval_results: Publisher<ipc::Service, EvalResult, ()>,
     cleaner: Cleaner,
     next_sequence: u64,
     stats: ActorStats,
@@ -148,6 +165,7 @@ pub struct ActorPort {
     _control_service: ControlService,
     _learner_wakeup: EventService,
     _actor_wakeup: EventService,
+    _eval_result_service: EvalResultService,
     node: Node<ipc::Service>,
 }
 
@@ -170,6 +188,7 @@ impl ActorPort {
         let control_service = services::control_service(&node, &contract).map_err(service_err)?;
         let learner_wakeup = services::learner_wakeup_service(&node, &contract).map_err(service_err)?;
         let actor_wakeup = services::actor_wakeup_service(&node, &contract).map_err(service_err)?;
+        let eval_result_service = services::eval_result_service(&node, &contract).map_err(service_err)?;
 
         let timeout = Duration::from_millis(t.batch_send_timeout_ms);
         let make_publisher = || {
@@ -219,6 +238,11 @@ impl ActorPort {
             .listener_builder()
             .create()
             .map_err(|cause| port_err(PortCreateError::Listener { service: name::ACTOR_WAKEUP, cause }))?;
+        let eval_results = eval_result_service
+            .publisher_builder()
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Publisher { service: name::EVAL_RESULTS, cause }))?;
         // Now tell the learner to connect and serve the newest weights.
         if let Err(e) = learner_notifier.notify_with_custom_event_id(event::PEER_JOINED) {
             tracing::warn!(actor_id, error = ?e, "cannot tell the learner this actor joined");
@@ -237,6 +261,7 @@ impl ActorPort {
             weights,
             control,
             wakeup,
+            eval_results,
             cleaner,
             next_sequence: 0,
             stats: ActorStats::default(),
@@ -245,6 +270,7 @@ impl ActorPort {
             _control_service: control_service,
             _learner_wakeup: learner_wakeup,
             _actor_wakeup: actor_wakeup,
+            _eval_result_service: eval_result_service,
             node,
         })
     }
@@ -346,9 +372,13 @@ impl ActorPort {
             }
             return Ok(Some(match ControlKind::from_wire(m.kind) {
                 Some(ControlKind::Stop) => Control::Stop,
-                Some(ControlKind::Evaluate) => {
-                    Control::Evaluate { request_id: m.request_id, policy_version: m.policy_version, episodes: m.count }
-                }
+                Some(ControlKind::Evaluate) => Control::Evaluate {
+                    request_id: m.request_id,
+                    policy_version: m.policy_version,
+                    first_episode: m.first_episode,
+                    episodes: m.count,
+                },
+                Some(ControlKind::Collect) => Control::Collect { policy_version: m.policy_version, batches: m.count },
                 None => {
                     tracing::warn!(
                         actor_id = self.actor_id,
@@ -382,6 +412,26 @@ impl ActorPort {
                 wake => return Ok(wake),
             }
         }
+    }
+
+    /// Sends the answer to an evaluation request (its `fingerprint` and
+    /// `actor_id` are filled in) and wakes the learner.
+    pub fn publish_eval_result(&mut self, mut result: EvalResult) -> Result<(), PublishEvalResultError> {
+        result.fingerprint = self.contract.fingerprint;
+        result.actor_id = self.actor_id;
+        result.reserved = 0;
+        if let Err(e) = self.eval_results.update_connections() {
+            tracing::debug!(actor_id = self.actor_id, error = ?e, "connecting to the learner's result subscriber failed");
+        }
+        self.eval_results.send_copy(result).map_err(|cause| PublishEvalResultError::Send {
+            actor_id: self.actor_id,
+            request_id: result.request_id,
+            cause,
+        })?;
+        if let Err(e) = self.learner_notifier.notify_with_custom_event_id(event::EVAL_RESULT) {
+            tracing::warn!(actor_id = self.actor_id, error = ?e, "evaluation result sent but the learner's wake-up failed");
+        }
+        Ok(())
     }
 
     /// True once SIGINT or SIGTERM arrived (iceoryx2 catches them). Check

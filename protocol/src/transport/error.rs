@@ -354,3 +354,18 @@ pub enum SendControlError {
         cause: SendError,
     },
 }
+
+/// Sending an evaluation result failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PublishEvalResultError {
+    /// iceoryx2 could not send it.
+    #[error("actor {actor_id}: cannot send the result of evaluation request {request_id}: {cause:?}")]
+    Send {
+        /// The actor.
+        actor_id: u32,
+        /// The request answered.
+        request_id: u64,
+        /// iceoryx2's reason.
+        cause: SendError,
+    },
+}

@@ -6,10 +6,12 @@ use core::mem::{align_of, offset_of, size_of};
 
 use crate::config::{ObservationPreset, ACTION_DIM, MAX_OBSERVATION_DIM};
 
-use super::messages::{BatchHeader, ControlMessage, EpisodeStats, NormaliserStats, Transition, WeightsHeader};
+use super::messages::{
+    BatchHeader, ControlMessage, EpisodeStats, EvalResult, NormaliserStats, Transition, WeightsHeader,
+};
 
 /// Bumped by hand when a field's meaning changes without its layout changing.
-pub const PROTOCOL_VERSION: u64 = 1;
+pub const PROTOCOL_VERSION: u64 = 2;
 
 /// The fingerprint of this build's message layouts for `preset`.
 pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
@@ -33,7 +35,9 @@ pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
         episodes, final_observation, loan_time_ns);
     layout!(NormaliserStats; count, mean, var);
     layout!(WeightsHeader; fingerprint, policy_version, weight_layout, weight_count, normaliser, loan_time_ns);
-    layout!(ControlMessage; fingerprint, sequence, kind, actor_id, policy_version, count, request_id);
+    layout!(ControlMessage; fingerprint, sequence, kind, actor_id, policy_version, count, request_id, first_episode);
+    layout!(EvalResult; fingerprint, request_id, policy_version, actor_id, reserved, episodes, successes, return_sum,
+        length_sum_steps);
     h.finish()
 }
 
@@ -87,6 +91,7 @@ mod tests {
         assert_eq!(size_of::<BatchHeader>(), 40 + 24 + 4 * MAX_OBSERVATION_DIM + 8);
         assert_eq!(size_of::<NormaliserStats>(), 8 + 8 * MAX_OBSERVATION_DIM);
         assert_eq!(size_of::<WeightsHeader>(), 32 + size_of::<NormaliserStats>() + 8);
-        assert_eq!(size_of::<ControlMessage>(), 48);
+        assert_eq!(size_of::<ControlMessage>(), 56);
+        assert_eq!(size_of::<super::super::messages::EvalResult>(), 64);
     }
 }

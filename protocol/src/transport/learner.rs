@@ -23,9 +23,13 @@ use super::clock::monotonic_ns;
 use super::error::{
     ConnectError, PortCreateError, PublishWeightsError, ReceiveMessageError, SendControlError, WaitError,
 };
-use super::messages::{BatchHeader, ControlKind, ControlMessage, NormaliserStats, Transition, WeightsHeader};
+use super::messages::{
+    BatchHeader, ControlKind, ControlMessage, EvalResult, NormaliserStats, Transition, WeightsHeader,
+};
 use super::node::{iceoryx2_config, open_node, RunId};
-use super::services::{self, event, name, BatchService, Contract, ControlService, EventService, WeightsService};
+use super::services::{
+    self, event, name, BatchService, Contract, ControlService, EvalResultService, EventService, WeightsService,
+};
 use super::validate::{all_finite, check_batch, BatchRules, Reject, RejectCounts, RejectKind};
 use super::wait::{drain, wait_for_events, Wake};
 
@@ -90,6 +94,7 @@ pub struct LearnerPort {
     weights: Publisher<ipc::Service, [f32], WeightsHeader>,
     control: Publisher<ipc::Service, ControlMessage, ()>,
     actor_notifier: Notifier<ipc::Service>,
+    eval_results: Subscriber<ipc::Service, EvalResult, ()>,
     cleaner: Cleaner,
     current_version: Option<u64>,
     control_sequence: u64,
@@ -101,6 +106,7 @@ pub struct LearnerPort {
     _control_service: ControlService,
     _learner_wakeup: EventService,
     _actor_wakeup: EventService,
+    _eval_result_service: EvalResultService,
     _node: Node<ipc::Service>,
 }
 
@@ -121,6 +127,7 @@ impl LearnerPort {
         let control_service = services::control_service(&node, &contract).map_err(service_err)?;
         let learner_wakeup = services::learner_wakeup_service(&node, &contract).map_err(service_err)?;
         let actor_wakeup = services::actor_wakeup_service(&node, &contract).map_err(service_err)?;
+        let eval_result_service = services::eval_result_service(&node, &contract).map_err(service_err)?;
 
         let wakeup = learner_wakeup
             .listener_builder()
@@ -153,6 +160,10 @@ impl LearnerPort {
             .default_event_id(event::WEIGHTS)
             .create()
             .map_err(|cause| port_err(PortCreateError::Notifier { service: name::ACTOR_WAKEUP, cause }))?;
+        let eval_results = eval_result_service
+            .subscriber_builder()
+            .create()
+            .map_err(|cause| port_err(PortCreateError::Subscriber { service: name::EVAL_RESULTS, cause }))?;
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
             .map_err(|cause| port_err(PortCreateError::WaitSet { cause }))?;
@@ -175,6 +186,7 @@ impl LearnerPort {
             weights,
             control,
             actor_notifier,
+            eval_results,
             cleaner,
             current_version: None,
             control_sequence: 0,
@@ -186,6 +198,7 @@ impl LearnerPort {
             _control_service: control_service,
             _learner_wakeup: learner_wakeup,
             _actor_wakeup: actor_wakeup,
+            _eval_result_service: eval_result_service,
             _node: node,
         })
     }
@@ -359,6 +372,62 @@ impl LearnerPort {
         })
     }
 
+    /// Asks actor `actor_id` ([`ControlMessage::EVERY_ACTOR`]: every actor)
+    /// to collect `batches` batches with the weights `policy_version`
+    /// (`u64::MAX`: without end), replacing its earlier quota.
+    pub fn send_collect(&mut self, actor_id: u32, policy_version: u64, batches: u64) -> Result<(), SendControlError> {
+        self.send_control(ControlMessage {
+            kind: ControlKind::Collect.wire(),
+            actor_id,
+            policy_version,
+            count: batches,
+            ..Default::default()
+        })
+    }
+
+    /// Asks actor `actor_id` to run evaluation episodes
+    /// `first_episode..first_episode + episodes` with the deterministic policy of
+    /// `policy_version`; it answers with an [`EvalResult`] carrying `request_id`
+    /// ([`receive_eval_result`](Self::receive_eval_result)).
+    pub fn send_evaluate(
+        &mut self,
+        actor_id: u32,
+        request_id: u64,
+        policy_version: u64,
+        first_episode: u64,
+        episodes: u64,
+    ) -> Result<(), SendControlError> {
+        self.send_control(ControlMessage {
+            kind: ControlKind::Evaluate.wire(),
+            actor_id,
+            policy_version,
+            count: episodes,
+            request_id,
+            first_episode,
+            ..Default::default()
+        })
+    }
+
+    /// The next evaluation result from any actor, if one arrived. Results
+    /// of another protocol are dropped and counted. Non-blocking.
+    pub fn receive_eval_result(&mut self) -> Result<Option<EvalResult>, ReceiveMessageError> {
+        loop {
+            let sample = self.eval_results.receive().map_err(|cause| ReceiveMessageError::Receive {
+                service: name::EVAL_RESULTS,
+                limit_hint: "one evaluation result",
+                cause,
+            })?;
+            let Some(sample) = sample else { return Ok(None) };
+            let r = *sample.payload();
+            if r.fingerprint != self.contract.fingerprint || r.successes > r.episodes || !r.return_sum.is_finite() {
+                tracing::warn!(actor_id = r.actor_id, "rejected a foreign or malformed evaluation result");
+                self.stats.rejected.add(RejectKind::Fingerprint);
+                continue;
+            }
+            return Ok(Some(r));
+        }
+    }
+
     /// Sends a control message; its `fingerprint` and `sequence` are filled in.
     pub fn send_control(&mut self, mut message: ControlMessage) -> Result<(), SendControlError> {
         self.control_sequence += 1;
@@ -375,13 +444,13 @@ impl LearnerPort {
         }
     }
 
-    /// Sleeps until a batch arrives, `timeout` passes, or SIGINT/SIGTERM
+    /// Sleeps until a batch or an evaluation result arrives, `timeout` passes, or SIGINT/SIGTERM
     /// arrives; meanwhile removes dead processes' resources every
     /// `transport.cleanup_interval_ms` and serves the newest weights to
     /// actors that join. Then call [`receive`](Self::receive) until `None`.
     pub fn wait(&mut self, timeout: Duration) -> Result<Wake, WaitError> {
         let deadline = Instant::now().checked_add(timeout);
-        if self.batches.has_samples().unwrap_or(false) {
+        if self.batches.has_samples().unwrap_or(false) || self.eval_results.has_samples().unwrap_or(false) {
             return Ok(Wake::Events);
         }
         loop {
@@ -393,14 +462,18 @@ impl LearnerPort {
             let mut batch = false;
             let mut joined = false;
             let wake = wait_for_events(&self.waitset, &self.wakeup, name::LEARNER_WAKEUP, slice, |id| {
-                batch |= id == event::BATCH;
+                batch |= id == event::BATCH || id == event::EVAL_RESULT;
                 joined |= id == event::PEER_JOINED;
             })?;
             if joined {
                 self.serve_late_joiners();
             }
             match wake {
-                Wake::Events if batch || self.batches.has_samples().unwrap_or(false) => {
+                Wake::Events
+                    if batch
+                        || self.batches.has_samples().unwrap_or(false)
+                        || self.eval_results.has_samples().unwrap_or(false) =>
+                {
                     self.just_woke = true;
                     return Ok(Wake::Events);
                 }

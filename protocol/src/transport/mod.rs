@@ -8,7 +8,10 @@
 //!   ([`LearnerPort::publish_weights`], [`ActorPort::latest_weights`]);
 //!   history 1, so a late or restarted actor gets the newest at once.
 //! - **Control**, learner → every actor: [`ControlMessage`]
-//!   ([`LearnerPort::send_stop`], [`ActorPort::poll_control`]).
+//!   ([`LearnerPort::send_stop`], [`LearnerPort::send_collect`],
+//!   [`LearnerPort::send_evaluate`], [`ActorPort::poll_control`]).
+//! - **Evaluation results**, actor → learner: [`EvalResult`]
+//!   ([`ActorPort::publish_eval_result`], [`LearnerPort::receive_eval_result`]).
 //! - **Waiting**: [`ActorPort::wait`], [`LearnerPort::wait`] sleep on an
 //!   iceoryx2 listener in a WaitSet; nothing spins. They return
 //!   [`Wake::TerminationRequest`] on SIGINT/SIGTERM.
@@ -98,13 +101,13 @@ mod wait;
 pub use actor::{ActorPort, ActorStats, BatchWriter, Control, EpisodeSummary, ReceivedWeights, StepEnd};
 pub use clock::monotonic_ns;
 pub use error::{
-    ConnectError, LoanBatchError, NodeOpenError, PortCreateError, PublishBatchError, PublishWeightsError,
+    ConnectError, LoanBatchError, NodeOpenError, PortCreateError, PublishBatchError, PublishEvalResultError, PublishWeightsError,
     ReceiveMessageError, RunIdError, SendControlError, ServiceOpenError, WaitError, WriteBatchError,
 };
 pub use fingerprint::{protocol_fingerprint, PROTOCOL_VERSION};
 pub use learner::{LearnerPort, LearnerStats, ReceivedBatch};
 pub use messages::{
-    BatchHeader, ControlKind, ControlMessage, EpisodeStats, NormaliserStats, Transition, WeightsHeader,
+    BatchHeader, ControlKind, ControlMessage, EpisodeStats, EvalResult, NormaliserStats, Transition, WeightsHeader,
 };
 pub use node::RunId;
 pub use wait::Wake;

@@ -1,4 +1,4 @@
-//! The run's five services, one builder function each. Every process builds
+//! The run's six services, one builder function each. Every process builds
 //! them through these functions, so the settings are the same everywhere
 //! (iceoryx2 lets the first creator fix them and checks openers only
 //! against what they set). Each service also carries the protocol as
@@ -12,6 +12,7 @@
 //! | `weights`        | publish-subscribe | `[f32]` + `WeightsHeader`     | learner → actors (history 1) |
 //! | `control`        | publish-subscribe | `ControlMessage`              | learner → actors (history 1) |
 //! | `actor_wakeup`   | event          | [`event::WEIGHTS`], [`event::CONTROL`], [`event::PEER_DEAD`] | learner → actors |
+//! | `eval_results`   | publish-subscribe | `EvalResult`                  | actors → learner ([`event::EVAL_RESULT`] wakes it) |
 
 use iceoryx2::prelude::*;
 use iceoryx2::service::attribute::{AttributeSet, AttributeVerifier};
@@ -23,7 +24,7 @@ use crate::config::{Config, ObservationPreset, TransportConfig};
 
 use super::error::ServiceOpenError;
 use super::fingerprint::protocol_fingerprint;
-use super::messages::{BatchHeader, ControlMessage, Transition, WeightsHeader};
+use super::messages::{BatchHeader, ControlMessage, EvalResult, Transition, WeightsHeader};
 
 /// The batches service (actors publish, the learner subscribes).
 pub type BatchService = publish_subscribe::PortFactory<ipc::Service, [Transition], BatchHeader>;
@@ -31,6 +32,8 @@ pub type BatchService = publish_subscribe::PortFactory<ipc::Service, [Transition
 pub type WeightsService = publish_subscribe::PortFactory<ipc::Service, [f32], WeightsHeader>;
 /// The control service (the learner publishes, actors subscribe).
 pub type ControlService = publish_subscribe::PortFactory<ipc::Service, ControlMessage, ()>;
+/// The evaluation results service (actors publish, the learner subscribes).
+pub type EvalResultService = publish_subscribe::PortFactory<ipc::Service, EvalResult, ()>;
 /// An event service (wake-ups).
 pub type EventService = event_factory::PortFactory<ipc::Service>;
 
@@ -46,6 +49,8 @@ pub mod name {
     pub const CONTROL: &str = "grasp/control";
     /// Wakes the actors.
     pub const ACTOR_WAKEUP: &str = "grasp/actor_wakeup";
+    /// Evaluation results.
+    pub const EVAL_RESULTS: &str = "grasp/eval_results";
 }
 
 /// Event ids on the wake-up services.
@@ -63,8 +68,10 @@ pub mod event {
     /// A notifier was created: a process joined (the learner then serves
     /// the newest weights to it at once).
     pub const PEER_JOINED: EventId = EventId::new(5);
+    /// An evaluation result was published.
+    pub const EVAL_RESULT: EventId = EventId::new(6);
     /// The largest id in use.
-    pub const MAX: usize = 5;
+    pub const MAX: usize = 6;
 }
 
 /// What every process of a run must agree on, derived from the config.
@@ -257,6 +264,31 @@ pub fn control_service(node: &Node<ipc::Service>, contract: &Contract) -> Result
     };
     builder().open_or_create_with_attributes(&contract.verifier()).map_err(|cause| {
         pubsub_error(name::CONTROL, contract, cause, || builder().open().ok().map(|s| describe_set(s.attributes())))
+    })
+}
+
+/// `eval_results`: every actor may publish, the learner subscribes; each
+/// actor may have `control_queue` results queued; nothing is dropped on
+/// overflow (the actor waits); no history.
+pub fn eval_result_service(
+    node: &Node<ipc::Service>,
+    contract: &Contract,
+) -> Result<EvalResultService, ServiceOpenError> {
+    let builder = || {
+        node.service_builder(&service_name(name::EVAL_RESULTS))
+            .publish_subscribe::<EvalResult>()
+            .max_publishers(contract.max_actors())
+            .max_subscribers(contract.max_other())
+            .max_nodes(contract.max_nodes())
+            .subscriber_max_buffer_size(contract.max_actors() * contract.transport.control_queue as usize)
+            .subscriber_max_borrowed_samples(1)
+            .history_size(0)
+            .enable_safe_overflow(false)
+    };
+    builder().open_or_create_with_attributes(&contract.verifier()).map_err(|cause| {
+        pubsub_error(name::EVAL_RESULTS, contract, cause, || {
+            builder().open().ok().map(|s| describe_set(s.attributes()))
+        })
     })
 }
 

@@ -1,4 +1,4 @@
-//! Control, learner → every actor. A fixed-size message whose `kind` says
+//! Control, learner → every actor, and the evaluation results coming back. A fixed-size message whose `kind` says
 //! what it is; actors ignore (and log) kinds they do not know, so new kinds
 //! can be added without changing the layout.
 
@@ -9,9 +9,14 @@ use iceoryx2::prelude::ZeroCopySend;
 pub enum ControlKind {
     /// End the run: finish the current step, drop the ports, exit 0.
     Stop,
-    /// Run `count` evaluation episodes with the weights of `policy_version`
-    /// (reserved for the evaluation issue; no actor answers it yet).
+    /// Run `count` evaluation episodes, indices `first_episode..first_episode + count`,
+    /// with the deterministic policy of the weights `policy_version`, and
+    /// answer with an [`EvalResult`] carrying `request_id`.
     Evaluate,
+    /// Collect `count` batches with the weights `policy_version` (then wait
+    /// for newer weights); `u64::MAX` = keep collecting. Replaces any earlier
+    /// quota.
+    Collect,
 }
 
 impl ControlKind {
@@ -20,6 +25,7 @@ impl ControlKind {
         match self {
             Self::Stop => 1,
             Self::Evaluate => 2,
+            Self::Collect => 3,
         }
     }
 
@@ -28,6 +34,7 @@ impl ControlKind {
         match value {
             1 => Some(Self::Stop),
             2 => Some(Self::Evaluate),
+            3 => Some(Self::Collect),
             _ => None,
         }
     }
@@ -48,10 +55,38 @@ pub struct ControlMessage {
     pub actor_id: u32,
     /// Kind-specific: the policy version an evaluation uses.
     pub policy_version: u64,
-    /// Kind-specific: how many evaluation episodes.
+    /// Kind-specific: how many evaluation episodes or batches.
     pub count: u64,
     /// Kind-specific: a request id the answer will carry.
     pub request_id: u64,
+    /// Kind-specific: the index of the first evaluation episode (its seed).
+    pub first_episode: u64,
+}
+
+/// The answer to an [`ControlKind::Evaluate`] request, actor → learner:
+/// totals over the episodes the actor ran with the deterministic policy.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("grasp::EvalResult")]
+#[repr(C)]
+pub struct EvalResult {
+    /// [`crate::transport::protocol_fingerprint`] of the writer.
+    pub fingerprint: u64,
+    /// The request's id.
+    pub request_id: u64,
+    /// The weights version evaluated.
+    pub policy_version: u64,
+    /// The answering actor.
+    pub actor_id: u32,
+    /// Zero; keeps the layout free of implicit padding.
+    pub reserved: u32,
+    /// Episodes run.
+    pub episodes: u64,
+    /// Of those, successes.
+    pub successes: u64,
+    /// Sum of their undiscounted returns.
+    pub return_sum: f64,
+    /// Sum of their lengths (control steps).
+    pub length_sum_steps: u64,
 }
 
 impl ControlMessage {

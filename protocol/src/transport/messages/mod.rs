@@ -8,5 +8,5 @@ mod control;
 mod weights;
 
 pub use batch::{BatchHeader, EpisodeStats, Transition};
-pub use control::{ControlKind, ControlMessage};
+pub use control::{ControlKind, ControlMessage, EvalResult};
 pub use weights::{NormaliserStats, WeightsHeader};

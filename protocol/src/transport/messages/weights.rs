@@ -40,3 +40,29 @@ pub struct WeightsHeader {
     /// for latency measurements, 0 when unused.
     pub loan_time_ns: u64,
 }
+
+impl NormaliserStats {
+    /// The wire form of `statistics` (f32, padded: mean 0 and variance 1
+    /// beyond its dimension). Statistics wider than
+    /// [`MAX_OBSERVATION_DIM`] are cut to it.
+    pub fn from_statistics(statistics: &crate::policy::RunningStatistics) -> Self {
+        let mut out =
+            Self { count: statistics.count, mean: [0.0; MAX_OBSERVATION_DIM], var: [1.0; MAX_OBSERVATION_DIM] };
+        for (i, (m, v)) in statistics.mean.iter().zip(&statistics.var).take(MAX_OBSERVATION_DIM).enumerate() {
+            out.mean[i] = *m as f32;
+            out.var[i] = *v as f32;
+        }
+        out
+    }
+
+    /// The first `dim` entries as running statistics (f64), for the actor's
+    /// policy snapshot.
+    pub fn to_statistics(&self, dim: usize) -> crate::policy::RunningStatistics {
+        let dim = dim.min(MAX_OBSERVATION_DIM);
+        crate::policy::RunningStatistics {
+            count: self.count,
+            mean: self.mean[..dim].iter().map(|&m| f64::from(m)).collect(),
+            var: self.var[..dim].iter().map(|&v| f64::from(v)).collect(),
+        }
+    }
+}

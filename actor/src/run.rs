@@ -1,0 +1,454 @@
+//! `actor run`: one actor of a distributed training run.
+//!
+//! The actor joins the run's iceoryx2 services, waits for weights, then
+//! repeats: between fragments it takes in control messages and the newest
+//! weights; while it has a collect quota it runs one fragment
+//! (`transport.transitions_per_batch` control steps) with the current
+//! policy's *sampled* actions, writing each step (observation, unclipped
+//! sample, its behaviour log-probability, reward, how the step ended) in
+//! place into shared memory, and publishes it. Episodes continue across
+//! fragments. With no quota it sleeps until the learner sends something.
+//!
+//! - `Collect {version, batches}` sets the quota (`u64::MAX`: no end, the
+//!   asynchronous lag policy). Newer weights end a finite quota of older
+//!   weights: the learner asks again for the new version.
+//! - `Evaluate` runs the requested episodes with the deterministic policy
+//!   (the Gaussian's mean) in a second environment, so the training
+//!   episodes in progress are untouched, and answers with the totals.
+//! - `Stop` ends the actor ([`RunEnd::Stopped`]); so does SIGINT/SIGTERM
+//!   ([`RunEnd::Terminated`]) and a learner absent for
+//!   `training.learner_gone_timeout_s` ([`RunEnd::LearnerGone`]).
+//!
+//! Sampling: noise from a ChaCha8 stream seeded by (seed, actor id);
+//! training episode i of actor a starts from
+//! `episode_seed(episode_seed(seed, a), i)`. One actor with the same seed
+//! and the synchronous lag policy therefore produces the same samples run
+//! after run.
+
+use std::time::{Duration, Instant};
+
+use grasp_protocol::config::{Config, ACTION_DIM, MAX_OBSERVATION_DIM};
+use grasp_protocol::policy::{PolicyBuildError, PolicyScratch, PolicySnapshot};
+use grasp_protocol::transport::{
+    ActorPort, ConnectError, Control, EpisodeSummary, EvalResult, LoanBatchError, PublishBatchError,
+    PublishEvalResultError, ReceiveMessageError, ReceivedWeights, RunId, StepEnd, WaitError, Wake, WriteBatchError,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+use crate::env::{EnvError, Environment, EpisodeEnd};
+use crate::eval::{episode_seed, evaluate_range};
+use crate::policy::LearnedPolicy;
+
+/// Who this actor is in the run.
+#[derive(Debug, Clone)]
+pub struct ActorSettings {
+    /// The run to join (the learner's `--run-id`).
+    pub run: RunId,
+    /// This actor's id, `0..transport.max_actors`, unique in the run.
+    pub actor_id: u32,
+    /// Seed of the sampling noise and the training episodes.
+    pub seed: u64,
+}
+
+/// Why the actor ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunEnd {
+    /// The learner sent stop.
+    Stopped,
+    /// SIGINT or SIGTERM arrived.
+    Terminated,
+    /// No learner was connected for `training.learner_gone_timeout_s`.
+    LearnerGone,
+}
+
+/// What an actor did, reported when it ends.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ActorReport {
+    /// Why it ended.
+    pub end: RunEnd,
+    /// Batches published.
+    pub batches: u64,
+    /// Environment steps taken for training.
+    pub env_steps: u64,
+    /// Training episodes finished.
+    pub episodes: u64,
+    /// Evaluation episodes run.
+    pub eval_episodes: u64,
+    /// Weights versions taken in.
+    pub weights_received: u64,
+    /// Wall-clock seconds stepping the environment for training.
+    pub collect_s: f64,
+    /// Wall-clock seconds evaluating.
+    pub eval_s: f64,
+    /// Wall-clock seconds asleep, waiting for the learner.
+    pub wait_s: f64,
+}
+
+/// The actor failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ActorRunError {
+    /// Joining the run failed.
+    #[error("cannot join the run: {0}")]
+    Connect(#[from] ConnectError),
+    /// The environment could not be built.
+    #[error("cannot build the environment: {0}")]
+    Environment(#[from] EnvError),
+    /// Receiving weights or control failed.
+    #[error(transparent)]
+    Receive(#[from] ReceiveMessageError),
+    /// Waiting failed.
+    #[error(transparent)]
+    Wait(#[from] WaitError),
+    /// The shared memory for a batch could not be loaned.
+    #[error(transparent)]
+    Loan(#[from] LoanBatchError),
+    /// A step could not be written into the batch.
+    #[error(transparent)]
+    Write(#[from] WriteBatchError),
+    /// A batch could not be published for a reason other than an absent learner.
+    #[error(transparent)]
+    Publish(PublishBatchError),
+    /// An evaluation result could not be sent.
+    #[error(transparent)]
+    EvalResult(#[from] PublishEvalResultError),
+    /// Received weights do not fit this actor's config.
+    #[error(
+        "weights version {version} do not fit this actor's policy layout ({reason}); start the actor with the \
+         learner's config file"
+    )]
+    Weights {
+        /// The version received.
+        version: u64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// How long a sleeping actor waits before it checks on the learner again.
+const IDLE_WAIT: Duration = Duration::from_millis(500);
+
+/// The current collect quota.
+#[derive(Debug, Clone, Copy)]
+struct Quota {
+    version: u64,
+    remaining: u64,
+}
+
+/// Runs the actor until stop, a signal or the learner's absence.
+pub fn run(config: &Config, settings: &ActorSettings) -> Result<ActorReport, ActorRunError> {
+    let mut actor = Actor::new(config, settings)?;
+    actor.main_loop()
+}
+
+struct Actor {
+    config: Config,
+    id: u32,
+    port: ActorPort,
+    env: Environment,
+    eval_env: Option<Environment>,
+    policy: Option<PolicySnapshot>,
+    scratch: PolicyScratch,
+    rng: ChaCha8Rng,
+    episode_seed_base: u64,
+    episode_index: u64,
+    episode_return: f64,
+    episode_length: u64,
+    quota: Quota,
+    pending_collect: Option<Quota>,
+    report: ActorReport,
+}
+
+impl Actor {
+    fn new(config: &Config, settings: &ActorSettings) -> Result<Self, ActorRunError> {
+        let port = ActorPort::connect(config, &settings.run, settings.actor_id)?;
+        let mut env = Environment::new(config)?;
+        let episode_seed_base = episode_seed(settings.seed, u64::from(settings.actor_id));
+        env.reset(episode_seed(episode_seed_base, 0));
+        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+        rng.set_stream(u64::from(settings.actor_id));
+        Ok(Self {
+            config: config.clone(),
+            id: settings.actor_id,
+            port,
+            env,
+            eval_env: None,
+            policy: None,
+            scratch: PolicyScratch::default(),
+            rng,
+            episode_seed_base,
+            episode_index: 0,
+            episode_return: 0.0,
+            episode_length: 0,
+            quota: Quota { version: 0, remaining: 0 },
+            pending_collect: None,
+            report: ActorReport {
+                end: RunEnd::Stopped,
+                batches: 0,
+                env_steps: 0,
+                episodes: 0,
+                eval_episodes: 0,
+                weights_received: 0,
+                collect_s: 0.0,
+                eval_s: 0.0,
+                wait_s: 0.0,
+            },
+        })
+    }
+
+    fn main_loop(&mut self) -> Result<ActorReport, ActorRunError> {
+        let gone_after = Duration::from_secs_f64(self.config.training.learner_gone_timeout_s);
+        let mut learner_last_seen = Instant::now();
+        tracing::info!(actor_id = self.id, "waiting for the learner's weights");
+        loop {
+            if self.port.termination_requested() {
+                return Ok(self.end(RunEnd::Terminated));
+            }
+            self.take_weights()?;
+            while let Some(control) = self.port.poll_control()? {
+                match control {
+                    Control::Stop => return Ok(self.end(RunEnd::Stopped)),
+                    Control::Collect { policy_version, batches } => {
+                        self.take_weights()?;
+                        self.pending_collect = Some(Quota { version: policy_version, remaining: batches });
+                    }
+                    Control::Evaluate { request_id, policy_version, first_episode, episodes } => {
+                        self.take_weights()?;
+                        self.evaluate(request_id, policy_version, first_episode, episodes)?;
+                    }
+                    Control::Unknown { .. } => {}
+                }
+                self.apply_pending_collect();
+            }
+            self.apply_pending_collect();
+            let learner = self.port.learner_connected();
+            if learner {
+                learner_last_seen = Instant::now();
+            } else if learner_last_seen.elapsed() > gone_after {
+                tracing::warn!(actor_id = self.id, timeout_s = gone_after.as_secs_f64(), "no learner; exiting");
+                return Ok(self.end(RunEnd::LearnerGone));
+            }
+            if self.quota.remaining > 0 && self.policy.is_some() && learner {
+                self.collect_fragment()?;
+                continue;
+            }
+            let start = Instant::now();
+            let wake = self.port.wait(IDLE_WAIT)?;
+            self.report.wait_s += start.elapsed().as_secs_f64();
+            if wake == Wake::TerminationRequest {
+                return Ok(self.end(RunEnd::Terminated));
+            }
+        }
+    }
+
+    fn end(&mut self, end: RunEnd) -> ActorReport {
+        self.report.end = end;
+        self.report.weights_received = self.port.stats().weights_received;
+        tracing::info!(
+            actor_id = self.id,
+            ?end,
+            batches = self.report.batches,
+            env_steps = self.report.env_steps,
+            "actor ends"
+        );
+        self.report.clone()
+    }
+
+    /// Takes in the newest weights, if any arrived.
+    fn take_weights(&mut self) -> Result<(), ActorRunError> {
+        let Some(weights) = self.port.latest_weights()? else { return Ok(()) };
+        let snapshot = snapshot_of(&self.config, &weights)
+            .map_err(|e| ActorRunError::Weights { version: weights.policy_version(), reason: e.to_string() })?;
+        drop(weights);
+        let version = snapshot.policy_version();
+        if self.policy.is_none() {
+            tracing::info!(actor_id = self.id, policy_version = version, "first weights arrived");
+        } else {
+            tracing::debug!(actor_id = self.id, policy_version = version, "new weights");
+        }
+        // A finite quota belongs to its version: newer weights end it.
+        if version > self.quota.version && self.quota.remaining != u64::MAX {
+            self.quota.remaining = 0;
+        }
+        self.policy = Some(snapshot);
+        Ok(())
+    }
+
+    /// Makes a received collect request the quota once its weights are here.
+    fn apply_pending_collect(&mut self) {
+        let Some(request) = self.pending_collect else { return };
+        let Some(version) = self.policy.as_ref().map(PolicySnapshot::policy_version) else { return };
+        if version == request.version || (request.remaining == u64::MAX && version >= request.version) {
+            self.quota = Quota { version, remaining: request.remaining };
+            self.pending_collect = None;
+        } else if version > request.version {
+            // Outdated: the learner has moved on and will ask again.
+            self.pending_collect = None;
+        }
+    }
+
+    /// One fragment with the current policy, published as one batch.
+    fn collect_fragment(&mut self) -> Result<(), ActorRunError> {
+        let start = Instant::now();
+        let policy = self.policy.as_ref().expect("collect_fragment runs with a policy");
+        let version = policy.policy_version();
+        let dim = self.config.observation.preset.dim();
+        let max_abs = self.config.transport.max_abs_action as f32;
+        let mut batch = self.port.begin_batch(version)?;
+        let mut observation = [0.0f32; MAX_OBSERVATION_DIM];
+        let (mut mean, mut std) = ([0.0f32; ACTION_DIM], [0.0f32; ACTION_DIM]);
+        let mut steps = 0u64;
+        while !batch.is_full() {
+            observation[..dim].copy_from_slice(self.env.observation());
+            let obs = &observation[..dim];
+            if let Err(e) = policy.action_mean_std_into(obs, &mut self.scratch, &mut mean, &mut std) {
+                unreachable!("the policy's layout was checked against the config: {e}");
+            }
+            // The Gaussian sample, stored unclipped (the environment clips
+            // what it applies); only absurd values are bounded, so that the
+            // learner's range check never drops a whole batch.
+            let mut action = [0.0f32; ACTION_DIM];
+            for i in 0..ACTION_DIM {
+                let noise: f32 = self.rng.sample(StandardNormal);
+                action[i] = (mean[i] + std[i] * noise).clamp(-max_abs, max_abs);
+            }
+            let log_prob = gaussian_log_prob(&action, &mean, &std);
+            let outcome = self.env.step([f64::from(action[0]), f64::from(action[1])]);
+            steps += 1;
+            self.episode_return += outcome.reward;
+            self.episode_length += 1;
+            let summary = EpisodeSummary {
+                episode_return: self.episode_return,
+                length_steps: self.episode_length,
+                success: outcome.end == Some(EpisodeEnd::Success),
+            };
+            let end = if outcome.terminal {
+                StepEnd::Terminal(summary)
+            } else if outcome.truncated {
+                StepEnd::Truncated { next_observation: self.env.observation(), episode: summary }
+            } else {
+                StepEnd::Continues
+            };
+            batch.push(obs, action, log_prob, outcome.reward as f32, end)?;
+            if outcome.terminal || outcome.truncated {
+                self.report.episodes += 1;
+                self.episode_index += 1;
+                self.episode_return = 0.0;
+                self.episode_length = 0;
+                self.env.reset(episode_seed(self.episode_seed_base, self.episode_index));
+            }
+        }
+        self.report.env_steps += steps;
+        let published = batch.publish(self.env.observation());
+        self.report.collect_s += start.elapsed().as_secs_f64();
+        match published {
+            Ok(sequence) => {
+                self.report.batches += 1;
+                if self.quota.remaining != u64::MAX {
+                    self.quota.remaining -= 1;
+                }
+                tracing::debug!(actor_id = self.id, sequence, policy_version = version, "batch published");
+                Ok(())
+            }
+            // The learner is absent or restarting: the fragment is lost, the
+            // quota stays, and the next one goes when it is back.
+            Err(e @ (PublishBatchError::NoLearner { .. } | PublishBatchError::Send { .. })) => {
+                tracing::warn!(actor_id = self.id, error = %e, "batch not delivered; retrying later");
+                Ok(())
+            }
+            Err(e) => Err(ActorRunError::Publish(e)),
+        }
+    }
+
+    /// Runs the requested evaluation episodes and answers.
+    fn evaluate(
+        &mut self,
+        request_id: u64,
+        requested_version: u64,
+        first_episode: u64,
+        episodes: u64,
+    ) -> Result<(), ActorRunError> {
+        let Some(policy) = self.policy.clone() else {
+            tracing::warn!(actor_id = self.id, request_id, "evaluation requested before any weights; ignored");
+            return Ok(());
+        };
+        if policy.policy_version() != requested_version {
+            tracing::warn!(
+                actor_id = self.id,
+                requested_version,
+                have = policy.policy_version(),
+                "evaluating the weights at hand, not the requested version"
+            );
+        }
+        let start = Instant::now();
+        let env = match &mut self.eval_env {
+            Some(env) => env,
+            slot => slot.insert(Environment::new(&self.config)?),
+        };
+        let version = policy.policy_version();
+        let mut learned = LearnedPolicy::from_snapshot(policy);
+        let count = u32::try_from(episodes).unwrap_or(u32::MAX);
+        let report = evaluate_range(env, &mut learned, first_episode, count, self.config.training.eval_seed, None)
+            .expect("evaluation without a trace does no I/O");
+        self.report.eval_episodes += u64::from(count);
+        self.report.eval_s += start.elapsed().as_secs_f64();
+        tracing::info!(
+            actor_id = self.id,
+            request_id,
+            policy_version = version,
+            episodes = count,
+            success_rate = report.success_rate,
+            "evaluated"
+        );
+        self.port.publish_eval_result(EvalResult {
+            request_id,
+            policy_version: version,
+            episodes: u64::from(report.episodes),
+            successes: u64::from(report.successes),
+            return_sum: report.mean_return * f64::from(report.episodes),
+            length_sum_steps: (report.mean_length * f64::from(report.episodes)).round() as u64,
+            ..EvalResult::default()
+        })?;
+        Ok(())
+    }
+}
+
+/// log N(action; mean, std), summed over the entries.
+fn gaussian_log_prob(action: &[f32], mean: &[f32], std: &[f32]) -> f32 {
+    let mut lp = 0.0f64;
+    for ((a, m), s) in action.iter().zip(mean).zip(std) {
+        let z = (f64::from(*a) - f64::from(*m)) / f64::from(*s);
+        lp += -0.5 * z * z - f64::from(*s).ln() - 0.5 * (2.0 * std::f64::consts::PI).ln();
+    }
+    lp as f32
+}
+
+/// The policy snapshot for received weights under `config`'s layout.
+fn snapshot_of(config: &Config, weights: &ReceivedWeights) -> Result<PolicySnapshot, PolicyBuildError> {
+    let dim = config.observation.preset.dim();
+    let layout = config.ppo.policy_layout(dim);
+    if weights.weight_layout() != layout.fingerprint() {
+        return Err(PolicyBuildError::InvalidLayout(format!(
+            "layout fingerprint {:016x}, this config's is {:016x}",
+            weights.weight_layout(),
+            layout.fingerprint()
+        )));
+    }
+    let normaliser = config.ppo.observation_normaliser(weights.normaliser().to_statistics(dim));
+    PolicySnapshot::from_parts(layout, weights.weights().to_vec(), normaliser, weights.policy_version())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::gaussian_log_prob;
+    use grasp_protocol::policy::ActionDistribution;
+
+    #[test]
+    fn log_prob_agrees_with_the_protocols_distribution() {
+        let d = ActionDistribution { mean: vec![0.1, -0.4], std: vec![0.3, 1.7] };
+        let a = [0.25f32, 1.0];
+        assert!((gaussian_log_prob(&a, &d.mean, &d.std) - d.log_prob(&a)).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,55 @@
+//! `[training]`: the distributed run around PPO: how samples are gathered
+//! (the lag policy), when the actors evaluate the policy, when the run
+//! stops, and how long processes wait for each other.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::InvalidValue;
+use super::validate::{in_range, int_in_range, Validate};
+
+/// Settings of a distributed training run (`learner train --source ipc`, `actor run`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainingConfig {
+    /// The lag policy: samples made by weights more than this many versions
+    /// older than the learner's current ones are dropped. 0 = synchronous
+    /// (every sample from the current version; actors collect only what the
+    /// learner asks for, then wait for the new weights); > 0 lets actors keep
+    /// collecting during the update. At most `transport.max_policy_lag`.
+    pub max_policy_lag: u64,
+    /// The actors run an evaluation every this many iterations (0 = never
+    /// during training; the final evaluation always runs).
+    pub eval_every_iterations: u64,
+    /// Episodes of each evaluation during training, split over the actors.
+    pub eval_episodes: u64,
+    /// Episodes of the final evaluation written to `summary.json` (the issue asks for at least 200).
+    pub final_eval_episodes: u64,
+    /// Seed of the evaluation episodes: episode i of every evaluation starts
+    /// from `grasp_actor::eval::episode_seed(eval_seed, i)`, so evaluations
+    /// of different versions see the same start states.
+    pub eval_seed: u64,
+    /// Training stops once an evaluation's success rate reaches this (> 1 = never).
+    pub target_success_rate: f64,
+    /// Seed of the actors' sampling noise and training episodes; actor `i`
+    /// draws from its own stream of it (`actor run --seed` overrides it).
+    pub actor_seed: u64,
+    /// The learner re-sends its collect request (to the actors connected
+    /// then) when no usable batch arrived for this long (s): covers an actor
+    /// that died holding part of the iteration's quota.
+    pub collect_retry_s: f64,
+    /// An actor exits when no learner has been connected for this long (s).
+    pub learner_gone_timeout_s: f64,
+}
+
+impl Validate for TrainingConfig {
+    fn validate(&self, p: &str) -> Result<(), InvalidValue> {
+        int_in_range(p, "max_policy_lag", self.max_policy_lag, 0, 1_000)?;
+        int_in_range(p, "eval_every_iterations", self.eval_every_iterations, 0, 1_000_000)?;
+        int_in_range(p, "eval_episodes", self.eval_episodes, 1, 1_000_000)?;
+        int_in_range(p, "final_eval_episodes", self.final_eval_episodes, 1, 1_000_000)?;
+        in_range(p, "target_success_rate", self.target_success_rate, 0.0, 2.0)?;
+        in_range(p, "collect_retry_s", self.collect_retry_s, 0.1, 3600.0)?;
+        in_range(p, "learner_gone_timeout_s", self.learner_gone_timeout_s, 0.1, 86_400.0)?;
+        Ok(())
+    }
+}
