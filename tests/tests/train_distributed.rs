@@ -1,0 +1,223 @@
+//! Distributed training with real processes: `learner train --source ipc`
+//! and `actor run`, each test in its own folder with its own run id (so its
+//! own iceoryx2 prefix), a watchdog on every process, no timing assertions.
+//! The config is report.toml made tiny: short episodes, few iterations, a
+//! larger step size so that a few iterations move the return.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use grasp_tests::{binary, unique_run_id, wait_with_watchdog, write_test_config};
+use serde_json::Value;
+
+const LIMIT: Duration = Duration::from_secs(240);
+
+/// A tiny training config in `dir`.
+fn tiny_config(dir: &Path, iterations: u64) -> PathBuf {
+    let iterations = iterations.to_string();
+    write_test_config(
+        dir,
+        &[
+            ("preset", "\"full\""),
+            ("time_limit_s", "2.0"),
+            ("total_iterations", &iterations),
+            ("samples_per_iteration", "512"),
+            ("minibatch_size", "128"),
+            ("discount", "0.95"),
+            ("step_size", "1e-3"),
+            ("hidden_sizes", "[32]"),
+            ("initial_log_std", "[-1.6, 0.0]"),
+            ("eval_every_iterations", "2"),
+            ("eval_episodes", "4"),
+            ("final_eval_episodes", "6"),
+            ("learner_gone_timeout_s", "30.0"),
+        ],
+    )
+}
+
+fn learner(config: &Path, run: &str, run_dir: &Path) -> Child {
+    Command::new(binary("learner"))
+        .args(["train", "--progress", "json", "--run-id", run, "--config"])
+        .arg(config)
+        .arg("--run-dir")
+        .arg(run_dir)
+        .env("RUST_LOG", "info")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the learner starts")
+}
+
+fn actor(config: &Path, run: &str, id: u32) -> Child {
+    Command::new(binary("actor"))
+        .args(["run", "--run-id", run, "--actor-id", &id.to_string(), "--config"])
+        .arg(config)
+        .env("RUST_LOG", "info")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the actor starts")
+}
+
+/// The JSON lines a process printed on stdout.
+fn json_lines(stdout: &[u8]) -> Vec<Value> {
+    String::from_utf8_lossy(stdout).lines().filter_map(|l| serde_json::from_str(l).ok()).collect()
+}
+
+/// Waits for a process; panics with its stderr if it failed.
+fn finish(name: &str, child: Child) -> Vec<Value> {
+    let out = wait_with_watchdog(child, LIMIT);
+    assert!(
+        out.status.success(),
+        "{name} failed with {:?}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    json_lines(&out.stdout)
+}
+
+fn summary(run_dir: &Path) -> Value {
+    let text = std::fs::read_to_string(run_dir.join("summary.json")).expect("summary.json was written");
+    serde_json::from_str(&text).expect("summary.json is JSON")
+}
+
+/// No shared-memory file of the run is left behind (iceoryx2's
+/// process-wide `*.global_mgmt` segment aside, which it keeps by design;
+/// `deploy/run_local.sh` removes that one too).
+fn assert_no_shared_memory(run: &str) {
+    let left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .map(|d| d.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect())
+        .unwrap_or_default();
+    let ours: Vec<&String> = left.iter().filter(|n| n.contains(run) && !n.ends_with(".global_mgmt")).collect();
+    assert!(ours.is_empty(), "shared memory of run {run} left behind: {ours:?}");
+}
+
+fn iterations(lines: &[Value]) -> Vec<&Value> {
+    lines.iter().filter(|v| v["event"] == "iteration").collect()
+}
+
+#[test]
+fn two_actors_train_to_the_end_raise_the_return_and_advance_the_policy_version() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = tiny_config(dir.path(), 24);
+    let run = unique_run_id("train2");
+    let run_dir = dir.path().join("run");
+    let l = learner(&config, &run, &run_dir);
+    let a0 = actor(&config, &run, 0);
+    let a1 = actor(&config, &run, 1);
+    let lines = finish("learner", l);
+    let reports = [finish("actor 0", a0), finish("actor 1", a1)];
+
+    let its = iterations(&lines);
+    assert_eq!(its.len(), 24, "one progress line per iteration");
+    // Policy versions advance by one per iteration.
+    let versions: Vec<u64> = its.iter().map(|v| v["policy_version"].as_u64().unwrap()).collect();
+    assert_eq!(versions, (1..=24).collect::<Vec<u64>>());
+    // The return rises: the last four iterations against the first four.
+    let returns: Vec<f64> = its.iter().map(|v| v["return_mean"].as_f64().expect("episodes ended")).collect();
+    let first = returns[..4].iter().sum::<f64>() / 4.0;
+    let last = returns[returns.len() - 4..].iter().sum::<f64>() / 4.0;
+    assert!(last > first, "the mean return must rise: first iterations {first:.1}, last {last:.1} ({returns:?})");
+    // Synchronous: every sample comes from the current version.
+    assert!(its.iter().all(|v| v["policy_lag_max"] == 0), "lag policy 0 means no old samples");
+
+    let s = summary(&run_dir);
+    let mut keys: Vec<&str> = s.as_object().unwrap().keys().map(String::as_str).collect();
+    keys.sort();
+    assert_eq!(
+        keys,
+        ["actors", "config", "env_steps", "final_eval", "iterations", "stop_reason", "time_to_target_s", "wall_s"]
+    );
+    assert_eq!((s["actors"].as_u64(), s["iterations"].as_u64()), (Some(2), Some(24)));
+    assert_eq!(s["stop_reason"], "max_iterations");
+    assert_eq!(s["final_eval"]["episodes"], 6);
+    assert!(s["env_steps"].as_u64().unwrap() >= 24 * 512);
+    // Both actors worked and were stopped by the learner.
+    for (i, r) in reports.iter().enumerate() {
+        let report = r.last().expect("the actor prints its report");
+        assert_eq!(report["end"], "stopped", "actor {i}: {report}");
+        assert!(report["batches"].as_u64().unwrap() > 0, "actor {i} delivered batches: {report}");
+        assert!(report["eval_episodes"].as_u64().unwrap() > 0, "actor {i} evaluated: {report}");
+    }
+    let evaluations = std::fs::read_to_string(run_dir.join("evaluations.jsonl")).unwrap();
+    assert_eq!(evaluations.lines().count(), 12, "an evaluation every 2 iterations");
+    assert!(run_dir.join("metrics.jsonl").exists() && run_dir.join("checkpoints").exists());
+    assert_no_shared_memory(&run);
+}
+
+#[test]
+fn an_actor_started_late_joins_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = tiny_config(dir.path(), 10);
+    let run = unique_run_id("late");
+    let run_dir = dir.path().join("run");
+    let mut l = learner(&config, &run, &run_dir);
+    let a0 = actor(&config, &run, 0);
+    // Start actor 1 once the learner has done two iterations.
+    let stdout = l.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(stdout).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let mut lines = Vec::new();
+    loop {
+        let line = rx.recv_timeout(LIMIT).expect("watchdog: the learner printed no progress line in time");
+        let v: Value = serde_json::from_str(&line).unwrap_or(Value::Null);
+        let started = v["event"] == "iteration" && v["iteration"].as_u64() >= Some(2);
+        lines.push(v);
+        if started {
+            break;
+        }
+    }
+    let a1 = actor(&config, &run, 1);
+    let out = wait_with_watchdog(l, LIMIT);
+    assert!(out.status.success(), "learner: {}", String::from_utf8_lossy(&out.stderr));
+    let late = finish("late actor 1", a1);
+    finish("actor 0", a0);
+    let report = late.last().expect("the late actor prints its report");
+    assert_eq!(report["end"], "stopped");
+    assert!(report["batches"].as_u64().unwrap() > 0, "the late actor delivered batches: {report}");
+    assert_eq!(summary(&run_dir)["actors"], 2);
+    assert_no_shared_memory(&run);
+}
+
+/// metrics.jsonl without the timings, evaluations.jsonl without wall time,
+/// and the final evaluation.
+fn run_once(dir: &Path, name: &str) -> (Vec<Value>, Vec<Value>, Value) {
+    let config = tiny_config(dir, 5);
+    let run = unique_run_id(name);
+    let run_dir = dir.join("run");
+    let l = learner(&config, &run, &run_dir);
+    let a = actor(&config, &run, 0);
+    finish("learner", l);
+    finish("actor", a);
+    let read = |file: &str, drop: &str| -> Vec<Value> {
+        std::fs::read_to_string(run_dir.join(file))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let mut v: Value = serde_json::from_str(l).unwrap();
+                v.as_object_mut().unwrap().remove(drop);
+                v
+            })
+            .collect()
+    };
+    (read("metrics.jsonl", "time"), read("evaluations.jsonl", "wall_s"), summary(&run_dir)["final_eval"].clone())
+}
+
+#[test]
+fn one_actor_with_fixed_seeds_gives_the_same_metrics_twice() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let first = run_once(a.path(), "det-a");
+    let second = run_once(b.path(), "det-b");
+    assert_eq!(first.0.len(), 5);
+    assert_eq!(first.0, second.0, "metrics.jsonl must be the same");
+    assert_eq!(first.1, second.1, "evaluations.jsonl must be the same");
+    assert_eq!(first.2, second.2, "the final evaluation must be the same");
+}
