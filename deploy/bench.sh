@@ -18,14 +18,46 @@ declare -A group_lines=(
   [sim]="physics_step_us control_step_us env_steps_per_s"
   [ppo]="ppo_iteration_ms ppo_samples_per_s"
   [ipc]="ipc_batch_latency_us_p50 ipc_batch_latency_us_p99 uds_batch_latency_us_p50 ipc_weights_1mib_us_p50 uds_weights_1mib_us_p50"
+  [train]="train_env_steps_per_s"
 )
-group_order=(sim ppo ipc)
+group_order=(sim ppo ipc train)
 group_command() {
   case "$1" in
     sim) "$bin/actor" bench --config "$config" ;;
     ppo) "$bin/learner" bench --config "$config" ;;
     ipc) "$bin/ipc-bench" ;;
+    train) train_bench ;;
   esac
+}
+
+# train_env_steps_per_s: deploy/run_local.sh with 2 actors on the fast
+# preset for a fixed 20 iterations; env steps trained on / the learner's
+# iteration time (collect + update + publish; the periodic evaluations are
+# not counted). Where the time went goes to stderr.
+train_bench() {
+  local dir
+  dir="$(mktemp -d)"
+  GRASP_SKIP_BUILD=1 deploy/run_local.sh --actors 2 --config assets/config/fast.toml --iterations 20 \
+    --run-dir "$dir/run" >/dev/null 2>&1 || true
+  python3 - "$dir/run" <<'PY'
+import json, sys, pathlib
+run = pathlib.Path(sys.argv[1])
+m = [json.loads(l) for l in (run / "metrics.jsonl").read_text().splitlines() if l.strip()]
+steps = sum(x["samples"] for x in m)
+t = {k: sum(x["time"][k] for x in m) for k in ("collect_s", "update_s", "iteration_s")}
+print(json.dumps({"name": "train_env_steps_per_s", "value": round(steps / t["iteration_s"], 1), "unit": "steps/s"}))
+actors = []
+for f in sorted((run / "logs").glob("actor-*.json")):
+    lines = [json.loads(l) for l in f.read_text().splitlines() if l.strip().startswith("{")]
+    if lines:
+        actors.append(lines[-1])
+print(f"train bench: {len(m)} iterations, {steps} steps; learner: collect {t['collect_s']:.1f} s "
+      f"(waiting for the actors), update {t['update_s']:.1f} s, of {t['iteration_s']:.1f} s", file=sys.stderr)
+for i, a in enumerate(actors):
+    print(f"train bench: actor {i}: stepping {a['collect_s']:.1f} s, evaluating {a['eval_s']:.1f} s, "
+          f"waiting {a['wait_s']:.1f} s", file=sys.stderr)
+PY
+  rm -rf "$dir"
 }
 
 wanted=("$@")

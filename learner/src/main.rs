@@ -65,6 +65,10 @@ enum Command {
         /// Continue from the newest checkpoint in the run directory.
         #[arg(long)]
         resume: bool,
+        /// Resume if the run directory already holds a run, else start fresh
+        /// (for a service manager restarting a crashed learner).
+        #[arg(long, conflicts_with = "resume")]
+        resume_if_present: bool,
         /// Where samples come from (see above).
         #[arg(long, value_enum, default_value_t = Source::Ipc)]
         source: Source,
@@ -105,7 +109,19 @@ fn main() -> ExitCode {
 
 fn execute(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Train { config: config_path, run_dir, resume, source, run_id, iterations, progress, demo_envs } => {
+        Command::Train {
+            config: config_path,
+            run_dir,
+            resume,
+            resume_if_present,
+            source,
+            run_id,
+            iterations,
+            progress,
+            demo_envs,
+        } => {
+            let resume = resume
+                || (resume_if_present && run_dir.join("checkpoints").read_dir().is_ok_and(|mut d| d.next().is_some()));
             let mut config = Config::load(&config_path)?;
             if let Some(n) = iterations {
                 anyhow::ensure!(n >= 1, "--iterations must be at least 1");
