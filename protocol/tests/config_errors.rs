@@ -92,3 +92,22 @@ fn invalid_toml_is_refused_with_its_place() {
     let message = load_variant(dir.path(), &text).unwrap_err().to_string();
     assert!(message.contains("variant.toml"), "{message}");
 }
+
+#[test]
+fn both_presets_load_and_the_training_section_is_checked() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config");
+    let fast = Config::load(&root.join("fast.toml")).unwrap();
+    assert_eq!(fast.observation.preset.dim(), 16);
+    assert_eq!(fast.training.target_success_rate, 0.95);
+    assert!(fast.training.final_eval_episodes >= 200);
+    let report = Config::load(&root.join("report.toml")).unwrap();
+    assert!(report.training.final_eval_episodes >= 200);
+    // The lag policy cannot exceed what the transport accepts.
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replacen("max_policy_lag = 0", "max_policy_lag = 3", 1);
+    let err = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(err.contains("training.max_policy_lag") && err.contains("transport.max_policy_lag"), "{err}");
+    let text = report_text().replace("target_success_rate = 1.5", "target_success_rate = -0.1");
+    let err = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(err.contains("training.target_success_rate"), "{err}");
+}
