@@ -101,8 +101,9 @@ mod wait;
 pub use actor::{ActorPort, ActorStats, BatchWriter, Control, EpisodeSummary, ReceivedWeights, StepEnd};
 pub use clock::monotonic_ns;
 pub use error::{
-    ConnectError, LoanBatchError, NodeOpenError, PortCreateError, PublishBatchError, PublishEvalResultError, PublishWeightsError,
-    ReceiveMessageError, RunIdError, SendControlError, ServiceOpenError, WaitError, WriteBatchError,
+    ConnectError, LoanBatchError, NodeOpenError, PortCreateError, PublishBatchError, PublishEvalResultError,
+    PublishWeightsError, ReceiveMessageError, RunIdError, SendControlError, ServiceOpenError, WaitError,
+    WriteBatchError,
 };
 pub use fingerprint::{protocol_fingerprint, PROTOCOL_VERSION};
 pub use learner::{LearnerPort, LearnerStats, ReceivedBatch};
