@@ -18,7 +18,6 @@ fn load_variant(dir: &Path, text: &str) -> Result<Config, ConfigLoadError> {
 #[test]
 fn the_report_preset_loads_and_resolves_the_robot_description() {
     let config = Config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/report.toml")).unwrap();
-    assert!(config.scene.robot_urdf.is_absolute() || config.scene.robot_urdf.exists());
     assert!(config.scene.robot_urdf.exists(), "{}", config.scene.robot_urdf.display());
     assert_eq!(config.physics.dt_s(), 0.05 / 12.0);
 }

@@ -11,7 +11,7 @@ use super::reward::{table1_reward, Verdict};
 use super::task::{assess, CuboidStatus};
 use crate::control::{ee_angle_about_x_rad, Action, ResolvedRateController};
 use crate::robot::{solve_ik, DescriptionError, IkError, IkSettings, Kinematics, RobotDescription, NUM_JOINTS};
-use crate::scene::{ContactFlags, Scene, SceneError, SceneTemplate, ServoGains};
+use crate::scene::{BodyState, ContactFlags, Scene, SceneError, SceneTemplate, ServoGains};
 
 /// Building an environment failed.
 #[derive(Debug, thiserror::Error)]
@@ -160,8 +160,9 @@ impl Environment {
         self.steps = 0;
         self.stable_for_s = 0.0;
         self.z0_m = cuboid.translation.z;
-        self.start_y_m = self.tool_point().y;
-        self.update_observation();
+        let moment = self.read_moment();
+        self.start_y_m = moment.tool_point.y;
+        self.update_observation(&moment);
         self.observation()
     }
 
@@ -260,14 +261,15 @@ impl Environment {
         }
         self.steps += 1;
 
-        let status = self.status();
+        let moment = self.read_moment();
+        let status = self.assess(&moment);
         if status.held_horizontal_and_still() {
             self.stable_for_s += period;
         } else {
             self.stable_for_s = 0.0;
         }
         let (reward, verdict) = table1_reward(&status, self.z0_m, self.stable_for_s, &self.config.reward);
-        self.update_observation();
+        self.update_observation(&moment);
         let (terminal, end) = match verdict {
             Verdict::Fell => (true, Some(EpisodeEnd::Fell)),
             Verdict::Success => (true, Some(EpisodeEnd::Success)),
@@ -280,17 +282,33 @@ impl Environment {
             terminal,
             truncated: time_up,
             end,
-            info: StepInfo { action, status, contacts: self.scene.contacts(self.config.reward.touching_distance_m) },
+            info: StepInfo { action, status, contacts: moment.contacts },
         }
     }
 
     /// The definitions applied to the current state.
     pub fn status(&self) -> CuboidStatus {
+        self.assess(&self.read_moment())
+    }
+
+    /// Everything judging and observing need, read from the scene once.
+    fn read_moment(&self) -> Moment {
+        let end_effector = self.scene.end_effector();
+        let tool = end_effector.pose * self.end_effector_to_tool_point;
+        Moment {
+            cuboid: self.scene.cuboid(),
+            end_effector,
+            tool_point: Point3::from(tool.translation.vector),
+            contacts: self.scene.contacts(self.config.reward.touching_distance_m),
+        }
+    }
+
+    fn assess(&self, m: &Moment) -> CuboidStatus {
         assess(
-            &self.scene.cuboid(),
-            &self.scene.end_effector(),
-            &self.tool_point(),
-            self.scene.contacts(self.config.reward.touching_distance_m),
+            &m.cuboid,
+            &m.end_effector,
+            &m.tool_point,
+            m.contacts,
             self.config.scene.desk_top_height_m,
             &self.config.reward,
         )
@@ -309,20 +327,25 @@ impl Environment {
         }
     }
 
-    fn update_observation(&mut self) {
-        let tool_point = self.tool_point();
-        let ee = self.scene.end_effector();
-        let cuboid = self.scene.cuboid();
+    fn update_observation(&mut self, m: &Moment) {
         let inputs = ObservationInputs {
-            tool_point: &tool_point,
+            tool_point: &m.tool_point,
             start_y_m: self.start_y_m,
-            ee_angle_rad: self.ee_angle_rad(),
-            end_effector: &ee,
-            cuboid: &cuboid,
-            contacts: self.scene.contacts(self.config.reward.touching_distance_m),
+            ee_angle_rad: ee_angle_about_x_rad(&m.end_effector.pose.rotation, &self.controller.start_orientation()),
+            end_effector: &m.end_effector,
+            cuboid: &m.cuboid,
+            contacts: m.contacts,
         };
         observe(&self.config.observation, &inputs, &mut self.observation);
     }
+}
+
+/// The scene's state at one moment, as judging and observing read it.
+struct Moment {
+    cuboid: BodyState,
+    end_effector: BodyState,
+    tool_point: Point3<f64>,
+    contacts: ContactFlags,
 }
 
 fn blank_status() -> CuboidStatus {
