@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The README's main command: a distributed training run on this machine.
 #
-#   deploy/run_local.sh [--actors N] [--config FILE] [--run-dir DIR] [--iterations N] [--resume]
+#   deploy/run_local.sh [--actors N] [--config FILE] [--run-dir DIR] [--iterations N] [--seed N] [--resume]
 #
 # Builds the release binaries on first use (deploy/env.sh provides CPU
 # libtorch), starts one learner and N actors (default 2) on a fresh run id
@@ -10,7 +10,8 @@
 # otherwise. At the end DIR/summary.json holds the result. Ctrl-C stops every
 # process and removes the run's shared memory. The exit status is the learner's.
 #
-# Defaults: --config assets/config/fast.toml, --run-dir runs/<time>.
+# Defaults: --config assets/config/fast.toml, --run-dir runs/<time>; --seed N
+# replaces the config's ppo.seed and training.actor_seed.
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 
@@ -18,6 +19,7 @@ actors=2
 config="$repo/assets/config/fast.toml"
 run_dir=""
 iterations=""
+seed=""
 resume=0
 usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 while [ $# -gt 0 ]; do
@@ -26,12 +28,14 @@ while [ $# -gt 0 ]; do
     --config) config="${2:?--config needs a file}"; shift 2 ;;
     --run-dir) run_dir="${2:?--run-dir needs a folder}"; shift 2 ;;
     --iterations) iterations="${2:?--iterations needs a number}"; shift 2 ;;
+    --seed) seed="${2:?--seed needs a number}"; shift 2 ;;
     --resume) resume=1; shift ;;
     -h|--help) usage ;;
     *) echo "run_local.sh: unknown argument '$1'" >&2; usage ;;
   esac
 done
 case "$actors" in ''|*[!0-9]*|0) echo "run_local.sh: --actors must be a positive integer, got '$actors'" >&2; exit 2 ;; esac
+case "$seed" in *[!0-9]*) echo "run_local.sh: --seed must be a non-negative integer, got '$seed'" >&2; exit 2 ;; esac
 [ -f "$config" ] || { echo "run_local.sh: $config: no such config file" >&2; exit 2; }
 config="$(cd "$(dirname "$config")" && pwd)/$(basename "$config")"
 if [ -z "$run_dir" ]; then run_dir="$repo/runs/$(date -u +%Y%m%d-%H%M%S)"; fi
@@ -51,7 +55,10 @@ run_id="local-$(date -u +%H%M%S)-$$"
 prefix="$(sed -n 's/^iceoryx2_prefix *= *"\(.*\)"/\1/p' "$config" | head -1)"
 learner_args=(train --config "$config" --run-dir "$run_dir" --run-id "$run_id" --progress text)
 [ -n "$iterations" ] && learner_args+=(--iterations "$iterations")
+[ -n "$seed" ] && learner_args+=(--seed "$seed")
 [ "$resume" = 1 ] && learner_args+=(--resume)
+actor_seed_args=()
+[ -n "$seed" ] && actor_seed_args=(--seed "$seed")
 
 pids=()
 learner_pid=""
@@ -79,7 +86,7 @@ echo "run_local.sh: run $run_id, $actors actors, config $config, logs in $run_di
 "$bin/learner" --log-format json "${learner_args[@]}" >"$run_dir/logs/progress.txt" 2>"$run_dir/logs/learner.log" &
 learner_pid=$!
 for ((i = 0; i < actors; i++)); do
-  "$bin/actor" --log-format json run --config "$config" --run-id "$run_id" --actor-id "$i" \
+  "$bin/actor" --log-format json run --config "$config" --run-id "$run_id" --actor-id "$i" "${actor_seed_args[@]}" \
     >"$run_dir/logs/actor-$i.json" 2>"$run_dir/logs/actor-$i.log" &
   pids+=($!)
 done

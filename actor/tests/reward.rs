@@ -3,7 +3,7 @@
 
 mod common;
 
-use grasp_actor::env::{assess, table1_reward, CuboidStatus, Verdict};
+use grasp_actor::env::{assess, horizontal_potential, table1_reward, CuboidStatus, Verdict};
 use grasp_actor::scene::{BodyState, ContactFlags};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
@@ -115,4 +115,41 @@ fn the_definitions_apply_their_thresholds() {
     let desk_only = ContactFlags { cuboid_desk: true, ..ContactFlags::default() };
     let s = assess(&standing, &ee, &Point3::new(0.7, 0.3, 1.0), desk_only, desk, &reward);
     assert!(!s.fallen && !s.on_end_effector && !s.horizontal);
+    // Standing on the desk and leaning on the collar is not on the end effector either.
+    let leaning = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 5f64.to_radians());
+    let both = ContactFlags { cuboid_end_effector: true, cuboid_desk: true, cuboid_arm: false };
+    let s = assess(&body([0.7, 0.3, 1.0], leaning, [0.0; 3]), &ee, &Point3::new(0.7, 0.3, 1.0), both, desk, &reward);
+    assert!(!s.on_end_effector && s.touching_desk && !s.fallen);
+}
+
+#[test]
+fn the_horizontal_potential_is_zero_when_horizontal_and_off_in_report_toml() {
+    let mut reward = common::report_config().reward;
+    assert_eq!(reward.horizontal_potential, 0.0, "report.toml is Table 1 alone");
+    assert_eq!(horizontal_potential(&status(), &reward), 0.0);
+    reward.horizontal_potential = 300.0;
+    assert_eq!(horizontal_potential(&status(), &reward), -300.0, "upright");
+    let lying = CuboidStatus { tilt_from_horizontal_deg: 0.0, ..status() };
+    assert_eq!(horizontal_potential(&lying, &reward), 0.0);
+    let half = CuboidStatus { tilt_from_horizontal_deg: 45.0, ..status() };
+    assert_eq!(horizontal_potential(&half, &reward), -150.0);
+}
+
+#[test]
+fn shaping_while_horizontal_pays_the_on_end_effector_terms_during_the_hold() {
+    let mut reward = common::report_config().reward;
+    let held = CuboidStatus {
+        on_end_effector: true,
+        horizontal: true,
+        still_relative_to_end_effector: true,
+        touching_desk: false,
+        centre_height_m: 1.1,
+        tilt_from_horizontal_deg: 3.0,
+        ..status()
+    };
+    assert_eq!(table1_reward(&held, 1.0, 0.0, &reward), (-1.0, Verdict::Continue), "Table 1 pays nothing yet");
+    reward.shaping_while_horizontal = true;
+    let (r, v) = table1_reward(&held, 1.0, 0.0, &reward);
+    assert_eq!(v, Verdict::Continue);
+    assert!((r - (-1.0 + 0.1 * 100.0 + 20.0)).abs() < 1e-9, "{r}");
 }

@@ -79,6 +79,9 @@ enum Command {
         /// Overrides `ppo.total_iterations` (the most iterations of the run).
         #[arg(long)]
         iterations: Option<u64>,
+        /// Overrides `ppo.seed` (initial weights and minibatch shuffling).
+        #[arg(long)]
+        seed: Option<u64>,
         /// Progress lines on standard output: `text` for people, `json` for programs.
         #[arg(long, value_enum, default_value_t = Progress::Text)]
         progress: Progress,
@@ -117,6 +120,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             source,
             run_id,
             iterations,
+            seed,
             progress,
             demo_envs,
         } => {
@@ -126,6 +130,9 @@ fn execute(command: Command) -> anyhow::Result<()> {
             if let Some(n) = iterations {
                 anyhow::ensure!(n >= 1, "--iterations must be at least 1");
                 config.ppo.total_iterations = n;
+            }
+            if let Some(seed) = seed {
+                config.ppo.seed = seed;
             }
             if source == Source::Ipc {
                 let run_id = run_id.context("--source ipc needs --run-id ID (the id its actors were given)")?;

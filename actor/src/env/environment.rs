@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use grasp_protocol::config::{Config, MAX_OBSERVATION_DIM};
 
 use super::observation::{observe, ObservationInputs};
-use super::reward::{table1_reward, Verdict};
+use super::reward::{horizontal_potential, table1_reward, Verdict};
 use super::task::{assess, CuboidStatus};
 use crate::control::{ee_angle_about_x_rad, Action, ResolvedRateController};
 use crate::robot::{solve_ik, DescriptionError, IkError, IkSettings, Kinematics, RobotDescription, NUM_JOINTS};
@@ -60,7 +60,7 @@ pub struct StepInfo {
 /// The result of one control step.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct StepOutcome {
-    /// The reward of the step (Table 1).
+    /// The reward of the step: Table 1, plus the shaping term when `reward.horizontal_potential` > 0.
     pub reward: f64,
     /// The episode ended in a terminal state (success, fall, blow-up).
     pub terminal: bool,
@@ -86,6 +86,8 @@ pub struct Environment {
     z0_m: f64,
     start_y_m: f64,
     stable_for_s: f64,
+    /// The shaping potential Φ of the current state (see [`horizontal_potential`]).
+    potential: f64,
     observation: [f32; MAX_OBSERVATION_DIM],
     servo: ServoGains,
     servo_reference_rad: [f64; NUM_JOINTS],
@@ -124,6 +126,7 @@ impl Environment {
             z0_m: 0.0,
             start_y_m: start_y,
             stable_for_s: 0.0,
+            potential: 0.0,
             observation: [0.0; MAX_OBSERVATION_DIM],
             servo: ServoGains {
                 stiffness_per_s2: config.control.servo_stiffness_per_s2,
@@ -161,6 +164,7 @@ impl Environment {
         self.stable_for_s = 0.0;
         self.z0_m = cuboid.translation.z;
         let moment = self.read_moment();
+        self.potential = horizontal_potential(&self.assess(&moment), &self.config.reward);
         self.start_y_m = moment.tool_point.y;
         self.update_observation(&moment);
         self.observation()
@@ -268,7 +272,10 @@ impl Environment {
         } else {
             self.stable_for_s = 0.0;
         }
-        let (reward, verdict) = table1_reward(&status, self.z0_m, self.stable_for_s, &self.config.reward);
+        let (table1, verdict) = table1_reward(&status, self.z0_m, self.stable_for_s, &self.config.reward);
+        let potential = horizontal_potential(&status, &self.config.reward);
+        let reward = table1 + potential - self.potential;
+        self.potential = potential;
         self.update_observation(&moment);
         let (terminal, end) = match verdict {
             Verdict::Fell => (true, Some(EpisodeEnd::Fell)),

@@ -7,5 +7,5 @@ mod task;
 
 pub use environment::{EnvError, Environment, EpisodeEnd, StepInfo, StepOutcome};
 pub use observation::observe;
-pub use reward::{table1_reward, Verdict};
+pub use reward::{horizontal_potential, table1_reward, Verdict};
 pub use task::{assess, CuboidStatus};

@@ -8,6 +8,10 @@
 //! | cuboid horizontal and stable (success, end)| +1000               |
 //!
 //! The numbers are `[reward]` config values; the words are defined in [`super::task`].
+//! Two optional shaping changes, both off in `report.toml`:
+//! [`horizontal_potential`] on top of Table 1 (`reward.horizontal_potential`),
+//! and `reward.shaping_while_horizontal`, which pays the on-end-effector terms
+//! while the cuboid is horizontal too.
 
 use grasp_protocol::config::RewardConfig;
 
@@ -37,8 +41,19 @@ pub fn table1_reward(status: &CuboidStatus, z0_m: f64, stable_for_s: f64, reward
         r += reward.success;
         return (r, Verdict::Success);
     }
-    if status.on_end_effector && !status.horizontal {
+    if status.on_end_effector && (!status.horizontal || reward.shaping_while_horizontal) {
         r += (status.centre_height_m - z0_m) * reward.height_gain_per_m + reward.on_end_effector_bonus;
     }
     (r, Verdict::Continue)
+}
+
+/// The shaping potential Φ(s) = −`reward.horizontal_potential` · tilt / 90°
+/// of a state: 0 with the cuboid horizontal, −`horizontal_potential` with it
+/// upright. A step from s to s′ adds Φ(s′) − Φ(s) to Table 1's reward
+/// (potential-based shaping, Ng, Harada & Russell 1999): over an episode the
+/// term sums to Φ(last) − Φ(first), so it pays for ending horizontal, not
+/// for any way of getting there. Undiscounted on purpose: γ·Φ(s′) − Φ(s)
+/// with Φ < 0 would pay (1 − γ)·|Φ| for every step spent away from horizontal.
+pub fn horizontal_potential(status: &CuboidStatus, reward: &RewardConfig) -> f64 {
+    -reward.horizontal_potential * status.tilt_from_horizontal_deg / 90.0
 }

@@ -10,8 +10,9 @@ use crate::scene::{BodyState, ContactFlags};
 /// What the definitions say about the cuboid at one moment.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct CuboidStatus {
-    /// Touching the end effector with its centre within
-    /// `on_end_effector_max_distance_m` of the tool point.
+    /// Carried by the end effector: touching it, not touching the desk, and
+    /// with its centre within `on_end_effector_max_distance_m` of the tool point.
+    /// A cuboid that stands on the desk and leans on the collar is not "on" it.
     pub on_end_effector: bool,
     /// Its centre is below `fall_min_height_above_desk_m` above the desk, or
     /// farther than `fall_max_distance_m` from the tool point.
@@ -48,7 +49,9 @@ pub fn assess(
     let relative_angular_velocity = cuboid.angular_velocity_rad_s - end_effector.angular_velocity_rad_s;
     let height_above_desk = centre.z - desk_top_height_m;
     CuboidStatus {
-        on_end_effector: contacts.cuboid_end_effector && distance <= reward.on_end_effector_max_distance_m,
+        on_end_effector: contacts.cuboid_end_effector
+            && !contacts.cuboid_desk
+            && distance <= reward.on_end_effector_max_distance_m,
         fallen: height_above_desk < reward.fall_min_height_above_desk_m || distance > reward.fall_max_distance_m,
         horizontal: tilt_deg <= reward.horizontal_tolerance_deg,
         still_relative_to_end_effector: relative_velocity.norm() < reward.stable_max_relative_speed_m_s

@@ -24,8 +24,8 @@ pub struct RewardConfig {
     pub success: f64,
     /// "Touching": two shapes have a contact point at most this far apart (m).
     pub touching_distance_m: f64,
-    /// "On the end effector": touching it, off the desk or not, with its centre
-    /// at most this far from the tool point (m).
+    /// "On the end effector": touching it and not the desk (the end effector
+    /// alone carries it), with its centre at most this far from the tool point (m).
     pub on_end_effector_max_distance_m: f64,
     /// "Falls": the cuboid's centre drops below this height above the desk top (m)...
     pub fall_min_height_above_desk_m: f64,
@@ -41,6 +41,18 @@ pub struct RewardConfig {
     /// ... without a break for this long, while on the end effector, off the
     /// desk and horizontal (s).
     pub stable_hold_s: f64,
+    /// Not in Table 1: potential-based shaping (Ng, Harada & Russell, 1999).
+    /// Every step adds Φ(s′) − Φ(s), with Φ = −this · (the cuboid's tilt
+    /// from horizontal / 90°): turning the cuboid toward horizontal pays,
+    /// turning it past or back costs, and an episode's shaping sums to
+    /// Φ(last) − Φ(first), whatever happened in between. Reward units; 0 is
+    /// Table 1 alone.
+    pub horizontal_potential: f64,
+    /// Not Table 1 when true: the on-end-effector terms ((z − z0) ·
+    /// `height_gain_per_m` + `on_end_effector_bonus`) are paid while the cuboid
+    /// is held horizontal too, not only while it is not, so that lying
+    /// horizontal during the stable hold costs nothing. Table 1: false.
+    pub shaping_while_horizontal: bool,
 }
 
 impl Validate for RewardConfig {
@@ -64,6 +76,7 @@ impl Validate for RewardConfig {
         positive(p, "stable_max_relative_speed_m_s", self.stable_max_relative_speed_m_s)?;
         positive(p, "stable_max_relative_angular_speed_rad_s", self.stable_max_relative_angular_speed_rad_s)?;
         in_range(p, "stable_hold_s", self.stable_hold_s, 0.0, 60.0)?;
+        in_range(p, "horizontal_potential", self.horizontal_potential, 0.0, 1e6)?;
         Ok(())
     }
 }
