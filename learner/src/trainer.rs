@@ -237,14 +237,14 @@ impl Learner {
                 lag_sum += lag;
                 lag_max = lag_max.max(lag);
             }
+            // ppo.bootstrap_truncated = false: a truncation ends the episode's worth, as a termination does.
+            let ends: Vec<bool> = if ppo.bootstrap_truncated {
+                f.terminated.clone()
+            } else {
+                f.terminated.iter().zip(&f.truncated).map(|(&term, &trunc)| term || trunc).collect()
+            };
             let out = gae(
-                GaeInputs {
-                    rewards: &rewards,
-                    values: &v,
-                    next_values: &next_values,
-                    terminated: &f.terminated,
-                    cut: &cut,
-                },
+                GaeInputs { rewards: &rewards, values: &v, next_values: &next_values, terminated: &ends, cut: &cut },
                 ppo.discount,
                 ppo.gae_lambda,
             );

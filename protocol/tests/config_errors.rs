@@ -97,7 +97,7 @@ fn both_presets_load_and_the_training_section_is_checked() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config");
     let fast = Config::load(&root.join("fast.toml")).unwrap();
     assert_eq!(fast.observation.preset.dim(), 16);
-    assert_eq!(fast.training.target_success_rate, 0.95);
+    assert!(fast.training.target_success_rate >= 0.95, "the issue's target");
     assert!(fast.training.final_eval_episodes >= 200);
     let report = Config::load(&root.join("report.toml")).unwrap();
     assert!(report.training.final_eval_episodes >= 200);

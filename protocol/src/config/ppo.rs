@@ -49,6 +49,11 @@ pub struct PpoConfig {
     pub adam_epsilon: f64,
     /// Normalise advantages per minibatch to mean 0, std 1 (usual: true).
     pub normalise_advantages: bool,
+    /// At a truncation (the time limit), bootstrap from V(s′) as the episode
+    /// would go on (true, correct for a time limit the policy cannot see), or
+    /// treat it as the episode's end, worth 0 after it (false: what CleanRL's
+    /// `ppo_continuous_action.py` and most PPO code of the report's time do).
+    pub bootstrap_truncated: bool,
     /// Clip the value loss around the old values, PPO2 style (usual: off; helps little).
     pub clip_value_loss: bool,
     /// The value clip's range (used when `clip_value_loss`; usual: = `clip_epsilon`),
