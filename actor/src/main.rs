@@ -92,6 +92,7 @@ enum Command {
 struct BadInput(String);
 
 fn main() -> ExitCode {
+    grasp_protocol::process::restrict_new_files_to_owner();
     let cli = Cli::parse();
     logging::init(cli.log.log_format);
     match run(cli.command) {
@@ -165,6 +166,8 @@ fn run(command: Command) -> anyhow::Result<()> {
                 ActorRunError::Connect(ConnectError::ActorId { .. }) => anyhow::Error::from(BadInput(e.to_string())),
                 e => anyhow::Error::from(e),
             })?;
+            // The last process of a run to end leaves nothing in /dev/shm.
+            grasp_protocol::transport::cleanup::remove_run_leftovers(&config.transport, &settings.run);
             println!("{}", serde_json::to_string(&report)?);
             if report.end == RunEnd::LearnerGone {
                 return Err(LearnerGone(config.training.learner_gone_timeout_s).into());

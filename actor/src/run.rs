@@ -85,6 +85,10 @@ pub struct ActorReport {
     pub eval_s: f64,
     /// Wall-clock seconds asleep, waiting for the learner.
     pub wait_s: f64,
+    /// Seconds from the start of [`run`] (before joining the run's services)
+    /// until the first weights were taken in: how long a (re)started actor
+    /// takes to rejoin; null if none arrived.
+    pub first_weights_after_s: Option<f64>,
 }
 
 /// The actor failed.
@@ -139,7 +143,8 @@ struct Quota {
 
 /// Runs the actor until stop, a signal or the learner's absence.
 pub fn run(config: &Config, settings: &ActorSettings) -> Result<ActorReport, ActorRunError> {
-    let mut actor = Actor::new(config, settings)?;
+    let started = Instant::now();
+    let mut actor = Actor::new(config, settings, started)?;
     actor.main_loop()
 }
 
@@ -158,11 +163,12 @@ struct Actor {
     episode_length: u64,
     quota: Quota,
     pending_collect: Option<Quota>,
+    started: Instant,
     report: ActorReport,
 }
 
 impl Actor {
-    fn new(config: &Config, settings: &ActorSettings) -> Result<Self, ActorRunError> {
+    fn new(config: &Config, settings: &ActorSettings, started: Instant) -> Result<Self, ActorRunError> {
         let port = ActorPort::connect(config, &settings.run, settings.actor_id)?;
         let mut env = Environment::new(config)?;
         let episode_seed_base = episode_seed(settings.seed, u64::from(settings.actor_id));
@@ -184,6 +190,7 @@ impl Actor {
             episode_length: 0,
             quota: Quota { version: 0, remaining: 0 },
             pending_collect: None,
+            started,
             report: ActorReport {
                 end: RunEnd::Stopped,
                 batches: 0,
@@ -194,6 +201,7 @@ impl Actor {
                 collect_s: 0.0,
                 eval_s: 0.0,
                 wait_s: 0.0,
+                first_weights_after_s: None,
             },
         })
     }
@@ -223,6 +231,9 @@ impl Actor {
                 self.apply_pending_collect();
             }
             self.apply_pending_collect();
+            // A learner killed while this actor collects is noticed here
+            // (its subscriber is cleaned), not after the whole quota.
+            self.port.maintain();
             let learner = self.port.learner_connected();
             if learner {
                 learner_last_seen = Instant::now();
@@ -263,10 +274,31 @@ impl Actor {
             .map_err(|e| ActorRunError::Weights { version: weights.policy_version(), reason: e.to_string() })?;
         drop(weights);
         let version = snapshot.policy_version();
-        if self.policy.is_none() {
-            tracing::info!(actor_id = self.id, policy_version = version, "first weights arrived");
-        } else {
-            tracing::debug!(actor_id = self.id, policy_version = version, "new weights");
+        match self.policy.as_ref().map(PolicySnapshot::policy_version) {
+            None => {
+                let after_s = self.started.elapsed().as_secs_f64();
+                self.report.first_weights_after_s = Some(after_s);
+                tracing::info!(
+                    actor_id = self.id,
+                    policy_version = version,
+                    after_start_ms = after_s * 1e3,
+                    "first weights arrived"
+                );
+            }
+            Some(held) if version <= held => {
+                // Versions only grow within one learner: this is a restarted
+                // learner resuming from a checkpoint. What the old one asked
+                // for is void; the new one asks again.
+                tracing::info!(
+                    actor_id = self.id,
+                    policy_version = version,
+                    held,
+                    "a restarted learner's weights arrived; dropping the old learner's requests"
+                );
+                self.quota.remaining = 0;
+                self.pending_collect = None;
+            }
+            Some(_) => tracing::debug!(actor_id = self.id, policy_version = version, "new weights"),
         }
         // A finite quota belongs to its version: newer weights end it.
         if version > self.quota.version && self.quota.remaining != u64::MAX {

@@ -141,6 +141,26 @@ pub enum CheckpointLoadError {
         /// The folder searched.
         folder: PathBuf,
     },
+    /// The newest checkpoint cannot be loaded; nothing was resumed.
+    #[error(
+        "the newest checkpoint cannot be used: {cause}; {}",
+        match good {
+            Some(good) => format!(
+                "the newest good checkpoint is {} (to resume from it, move {} and its .safetensors out of the folder)",
+                good.display(),
+                newest.display()
+            ),
+            None => "no older checkpoint loads either; start a new run directory".to_owned(),
+        }
+    )]
+    NewestUnusable {
+        /// The newest checkpoint's JSON record.
+        newest: PathBuf,
+        /// Why it cannot be loaded.
+        cause: Box<CheckpointLoadError>,
+        /// The newest checkpoint that loads, if any.
+        good: Option<PathBuf>,
+    },
 }
 
 /// `iteration-00000012`.
@@ -354,6 +374,23 @@ pub fn list(folder: &Path) -> Vec<(u64, PathBuf, Option<f64>)> {
 /// The newest complete checkpoint's JSON in `folder`.
 pub fn latest(folder: &Path) -> Result<PathBuf, CheckpointLoadError> {
     list(folder).pop().map(|(_, p, _)| p).ok_or_else(|| CheckpointLoadError::NoneFound { folder: folder.to_owned() })
+}
+
+/// Loads the newest checkpoint in `folder` (what `--resume` continues
+/// from) and returns its JSON's path with the learner. A truncated, corrupt
+/// or foreign newest checkpoint is refused, never skipped silently: the
+/// error ([`CheckpointLoadError::NewestUnusable`]) names the newest one that
+/// does load, so a person decides whether to lose the iterations between.
+pub fn load_latest(folder: &Path, config: &Config) -> Result<(PathBuf, Learner), CheckpointLoadError> {
+    let mut all = list(folder);
+    let (_, newest, _) = all.pop().ok_or_else(|| CheckpointLoadError::NoneFound { folder: folder.to_owned() })?;
+    match load(&newest, config) {
+        Ok(learner) => Ok((newest, learner)),
+        Err(cause) => {
+            let good = all.into_iter().rev().map(|(_, p, _)| p).find(|p| load(p, config).is_ok());
+            Err(CheckpointLoadError::NewestUnusable { newest, cause: Box::new(cause), good })
+        }
+    }
 }
 
 /// Deletes all checkpoints but the newest `keep_last` and the best-scoring one.

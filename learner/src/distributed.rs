@@ -8,7 +8,6 @@
 //! (`training.final_eval_episodes`, seeds from `training.eval_seed`), tells
 //! the actors to stop, and writes `DIR/summary.json` ([`Summary`]).
 
-use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -145,7 +144,7 @@ pub fn train_distributed(
     let mut source =
         IpcSource::connect(config, run).map_err(|source| DistributedError::Connect { run: run.to_string(), source })?;
     let training = config.training.clone();
-    let evaluations_path = run_dir.join("evaluations.jsonl");
+    let evaluations_path = crate::run::RunDir { root: run_dir.to_owned() }.evaluations();
     let mut time_to_target_s = None;
     let result = train_with(config, run_dir, resume, &mut source, |_learner, m, source: &mut dyn RolloutSource| {
         let due = training.eval_every_iterations > 0 && m.iteration % training.eval_every_iterations == 0;
@@ -160,7 +159,7 @@ pub fn train_distributed(
                 wall_s: start.elapsed().as_secs_f64(),
                 evaluation: e,
             };
-            append_json(&evaluations_path, &record).map_err(|e| after(e.to_string()))?;
+            crate::metrics::append_line(&evaluations_path, &record).map_err(|e| after(e.to_string()))?;
             evaluation = Some(e);
         }
         on_progress(&Progress {
@@ -220,12 +219,4 @@ pub fn train_distributed(
     let text = serde_json::to_string_pretty(&summary).expect("a summary serialises");
     std::fs::write(&path, text + "\n").map_err(|source| DistributedError::Write { path, source })?;
     Ok(DistributedOutcome { summary, stats: source.stats().clone() })
-}
-
-fn append_json(path: &Path, value: &impl serde::Serialize) -> Result<(), DistributedError> {
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
-        writeln!(f, "{}", serde_json::to_string(value).expect("a record serialises"))
-    };
-    write().map_err(|source| DistributedError::Write { path: path.to_owned(), source })
 }

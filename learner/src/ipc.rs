@@ -27,7 +27,9 @@ use grasp_protocol::config::Config;
 use grasp_protocol::policy::{PolicySnapshot, RunningStatistics};
 use grasp_protocol::transport::{ConnectError, ControlMessage, LearnerPort, NormaliserStats, RunId, Wake};
 
-use crate::rollout::{Bootstrap, EpisodeSummary, Evaluation, Fragment, RolloutBatch, RolloutSource, SourceError};
+use crate::rollout::{
+    BatchId, Bootstrap, EpisodeSummary, Evaluation, Fragment, RolloutBatch, RolloutSource, SourceError,
+};
 
 /// How long one wait for batches lasts at most; the learner serves its
 /// transport (late joiners, clean-up) at least this often.
@@ -55,7 +57,8 @@ pub struct IpcSource {
     next_request_id: u64,
     actors_seen: BTreeSet<u32>,
     last_batch_actors: BTreeSet<u32>,
-    pending: Vec<(Fragment, Vec<EpisodeSummary>)>,
+    pending: Vec<(BatchId, Fragment, Vec<EpisodeSummary>)>,
+    collected: Vec<BatchId>,
     interrupted: bool,
     stats: IpcStats,
 }
@@ -78,6 +81,7 @@ impl IpcSource {
             actors_seen: BTreeSet::new(),
             last_batch_actors: BTreeSet::new(),
             pending: Vec::new(),
+            collected: Vec::new(),
             interrupted: false,
             stats: IpcStats::default(),
         })
@@ -134,9 +138,17 @@ impl IpcSource {
         loop {
             let received = self.port.receive().map_err(|e| self.error(format!("receiving a batch failed: {e}")))?;
             let Some(batch) = received else { return Ok(()) };
-            let converted = convert(batch.header(), batch.transitions(), dim);
+            let h = batch.header();
+            let id = BatchId {
+                actor_id: h.actor_id,
+                port: batch.port_id(),
+                sequence: h.sequence,
+                policy_version: h.policy_version,
+                transitions: u64::from(h.transitions),
+            };
+            let (fragment, episodes) = convert(h, batch.transitions(), dim);
             drop(batch);
-            self.pending.push(converted);
+            self.pending.push((id, fragment, episodes));
         }
     }
 
@@ -253,9 +265,10 @@ impl RolloutSource for IpcSource {
         let mut last_progress = Instant::now();
         let mut lags = Vec::new();
         self.last_batch_actors.clear();
+        self.collected.clear();
         loop {
             self.drain_batches()?;
-            for (fragment, episodes) in std::mem::take(&mut self.pending) {
+            for (id, fragment, episodes) in std::mem::take(&mut self.pending) {
                 let lag = version.saturating_sub(fragment.policy_versions[0]);
                 if lag > max_lag {
                     self.stats.batches_stale += 1;
@@ -268,6 +281,7 @@ impl RolloutSource for IpcSource {
                 self.last_batch_actors.insert(fragment.env_id as u32);
                 out.fragments.push(fragment);
                 out.episodes.extend(episodes);
+                self.collected.push(id);
                 last_progress = Instant::now();
             }
             if steps >= min_steps {
@@ -377,5 +391,9 @@ impl RolloutSource for IpcSource {
 
     fn keep_alive(&mut self) {
         self.port.poll();
+    }
+
+    fn collected_batches(&self) -> &[BatchId] {
+        &self.collected
     }
 }

@@ -12,7 +12,8 @@
 //! - [`ipc`]: the actors' source over iceoryx2; [`distributed`]: a whole
 //!   distributed run with evaluations and `summary.json`;
 //! - [`trainer`]: one iteration; [`run`]: a whole run with its artefacts
-//!   ([`metrics`], [`checkpoint`], [`plots`]); [`bench`](mod@bench): speed.
+//!   ([`metrics`], [`checkpoint`], [`plots`]); [`verify`]: a run directory's
+//!   consistency after crashes; [`bench`](mod@bench): speed.
 #![warn(missing_docs)]
 
 pub mod bench;
@@ -29,3 +30,4 @@ pub mod rollout;
 pub mod run;
 pub mod toy;
 pub mod trainer;
+pub mod verify;

@@ -41,6 +41,11 @@ enum Progress {
     Json,
 }
 
+/// `verify-run` found the run directory inconsistent: exit status 1.
+#[derive(Debug, thiserror::Error)]
+#[error("verify-run: the run directory is inconsistent: {0}")]
+struct Inconsistent(String);
+
 /// Interrupted by SIGINT/SIGTERM: exit status 130.
 #[derive(Debug, thiserror::Error)]
 #[error("interrupted")]
@@ -86,6 +91,18 @@ enum Command {
         #[arg(long, default_value_t = 8)]
         demo_envs: usize,
     },
+    /// Checks that a distributed run directory holds together (no gap or
+    /// repeat of iterations, no batch used twice or in part, checkpoints
+    /// that load and agree with the metrics) and prints `key value` lines.
+    /// Exit status: 0 consistent, 1 not (the message says where), 2 bad input.
+    VerifyRun {
+        /// The config file the run was trained with.
+        #[arg(long)]
+        config: PathBuf,
+        /// The run directory.
+        #[arg(long)]
+        run_dir: PathBuf,
+    },
     /// Prints the PPO speed lines (ppo_iteration_ms, ppo_samples_per_s) as JSON.
     Bench {
         /// The config file; its `[ppo]` section gives the report workload.
@@ -95,11 +112,16 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    grasp_protocol::process::restrict_new_files_to_owner();
     let cli = Cli::parse();
     logging::init(cli.log.log_format);
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.downcast_ref::<Interrupted>().is_some() => ExitCode::from(130),
+        Err(e) if e.downcast_ref::<Inconsistent>().is_some() => {
+            eprintln!("learner: {}", one_line(&e));
+            ExitCode::from(1)
+        }
         Err(e) => {
             eprintln!("learner: error: {}", one_line(&e));
             ExitCode::from(2)
@@ -151,6 +173,16 @@ fn execute(command: Command) -> anyhow::Result<()> {
             })
             .with_context(|| format!("training in {}", run_dir.display()))?;
             tracing::info!(iterations = summary.learner.iteration, run_dir = %run_dir.display(), "done");
+            Ok(())
+        }
+        Command::VerifyRun { config, run_dir } => {
+            let config = Config::load(&config)?;
+            let check = grasp_learner::verify::verify_run(&run_dir, &config)
+                .map_err(|e| Inconsistent(format!("{}: {e}", run_dir.display())))?;
+            let value = serde_json::to_value(&check)?;
+            for (key, v) in value.as_object().expect("a struct serialises to an object") {
+                println!("{key} {v}");
+            }
             Ok(())
         }
         Command::Bench { config } => {
@@ -212,7 +244,10 @@ fn train_ipc(
         let _ = writeln!(out, "{line}");
         let _ = out.flush();
     })
-    .with_context(|| format!("training in {}", run_dir.display()))?;
+    .with_context(|| format!("training in {}", run_dir.display()));
+    // The port is closed: if the actors have ended too, nothing of the run stays in /dev/shm.
+    grasp_protocol::transport::cleanup::remove_run_leftovers(&config.transport, run);
+    let outcome = outcome?;
     let s = &outcome.summary;
     tracing::info!(
         stop_reason = ?s.stop_reason,

@@ -121,13 +121,18 @@ pub enum MetricsError {
 
 /// Reads every record of `path` (none if it does not exist).
 pub fn read_all(path: &Path) -> Result<Vec<IterationMetrics>, MetricsError> {
+    read_lines(path)
+}
+
+/// The complete lines of a JSON-lines file, each read as a `T` (none if the
+/// file does not exist). A last line without its newline was cut by a kill
+/// mid-write: it is dropped (resuming redoes that iteration anyway).
+pub fn read_lines<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>, MetricsError> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(source) => return Err(MetricsError::Io { path: path.to_owned(), source }),
     };
-    // A last line without its newline was cut by a kill mid-write: it is
-    // dropped (resuming redoes that iteration anyway).
     let complete = if text.ends_with('\n') { &text[..] } else { &text[..text.rfind('\n').map_or(0, |i| i + 1)] };
     complete
         .lines()
@@ -157,11 +162,45 @@ pub fn rewrite(path: &Path, records: &[IterationMetrics]) -> Result<(), MetricsE
 
 /// Appends one record as a line.
 pub fn append(path: &Path, record: &IterationMetrics) -> Result<(), MetricsError> {
+    append_line(path, record)
+}
+
+/// Appends `record` as one JSON line to `path` (created if missing). One
+/// `write` call: a kill cuts at most this last line, which the readers drop.
+pub fn append_line(path: &Path, record: &impl Serialize) -> Result<(), MetricsError> {
     let io = |source| MetricsError::Io { path: path.to_owned(), source };
     let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
-    let mut line = serde_json::to_string(record).expect("metrics serialise");
+    let mut line = serde_json::to_string(record).expect("a record serialises");
     line.push('\n');
     f.write_all(line.as_bytes()).map_err(io)
+}
+
+/// One line of `DIR/batches.jsonl`: the batches an iteration trained on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BatchesRecord {
+    /// The iteration (as in `metrics.jsonl`).
+    pub iteration: u64,
+    /// Its batches.
+    pub batches: Vec<crate::rollout::BatchId>,
+}
+
+/// Keeps only the records of `path` (JSON lines with an `iteration` field)
+/// up to `iteration`, rewriting it atomically; a missing file stays missing.
+/// `--resume` does this to every per-iteration log, since the iterations
+/// after the checkpoint are redone.
+pub fn retain_up_to(path: &Path, iteration: u64) -> Result<(), MetricsError> {
+    if !path.exists() {
+        return Ok(());
+    }
+    let mut text = String::new();
+    for v in read_lines::<serde_json::Value>(path)? {
+        if v.get("iteration").and_then(serde_json::Value::as_u64).is_some_and(|i| i <= iteration) {
+            text.push_str(&v.to_string());
+            text.push('\n');
+        }
+    }
+    grasp_protocol::policy::file::write_atomically(path, text.as_bytes())
+        .map_err(|source| MetricsError::Io { path: path.to_owned(), source })
 }
 
 #[cfg(test)]

@@ -8,7 +8,7 @@
 //! acted. Where the learner must bootstrap (a truncation, or the fragment's
 //! last step when it did not terminate) the fragment carries the observation
 //! the step led to. The in-process [`crate::toy`] source implements it for
-//! tests; the actors' IPC source (a later issue) will too.
+//! tests; the actors' IPC source ([`crate::ipc`]) too.
 
 use grasp_protocol::policy::PolicySnapshot;
 
@@ -78,6 +78,23 @@ impl RolloutBatch {
     }
 }
 
+/// Which received batch a fragment came from, as `DIR/batches.jsonl`
+/// records it: a batch is named by its sender's port and sequence number.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct BatchId {
+    /// The actor's id in the run.
+    pub actor_id: u32,
+    /// The sending port's iceoryx2 id: one per actor process (a restarted
+    /// actor has a new one and starts its sequence over).
+    pub port: String,
+    /// The batch's sequence number from that port.
+    pub sequence: u64,
+    /// The weights version that produced it.
+    pub policy_version: u64,
+    /// Transitions in it (a whole fragment: `transport.transitions_per_batch`).
+    pub transitions: u64,
+}
+
 /// A source failed to deliver.
 #[derive(Debug, thiserror::Error)]
 #[error("rollout source {source_name}: {message}")]
@@ -123,6 +140,12 @@ pub trait RolloutSource {
     /// Called at least every epoch of a PPO update: a source that talks to
     /// other processes serves them here (late joiners, clean-up).
     fn keep_alive(&mut self) {}
+    /// The batches the last [`collect`](Self::collect) returned, for
+    /// `DIR/batches.jsonl`; empty for a source whose data are not batches
+    /// received from other processes.
+    fn collected_batches(&self) -> &[BatchId] {
+        &[]
+    }
 }
 
 /// A fragment that does not hold together.

@@ -1,6 +1,14 @@
 //! A training run and its artefacts in a run directory:
-//! `metrics.jsonl` (one line per iteration), `checkpoints/` (last K + best),
-//! `plots/` (PNG, redrawn every `ppo.run.plot_every_iterations`).
+//! `metrics.jsonl` (one line per iteration), `batches.jsonl` (the batches
+//! each iteration used, for sources that receive batches), `checkpoints/`
+//! (last K + best), `plots/` (PNG, redrawn every `ppo.run.plot_every_iterations`).
+//!
+//! Crashes: a checkpoint is written every `ppo.run.checkpoint_every_iterations`,
+//! at the end, and when the run ends with an error or an interrupt
+//! (SIGINT/SIGTERM) after an iteration not yet saved; `--resume` continues
+//! from the newest one and drops the per-iteration records after it (those
+//! iterations are redone), so a `kill -9` loses at most one checkpoint
+//! interval and the logs never show an iteration twice.
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -78,6 +86,15 @@ impl RunDir {
     pub fn plots(&self) -> PathBuf {
         self.root.join("plots")
     }
+    /// `root/batches.jsonl`: which batches each iteration trained on
+    /// ([`metrics::BatchesRecord`]), for sources that receive batches.
+    pub fn batches(&self) -> PathBuf {
+        self.root.join("batches.jsonl")
+    }
+    /// `root/evaluations.jsonl` (written by [`crate::distributed`]).
+    pub fn evaluations(&self) -> PathBuf {
+        self.root.join("evaluations.jsonl")
+    }
 }
 
 /// What a finished run reports.
@@ -112,23 +129,20 @@ pub fn train_with(
     run_dir: &Path,
     resume: bool,
     source: &mut dyn RolloutSource,
-    mut after_iteration: impl FnMut(
-        &Learner,
-        &IterationMetrics,
-        &mut dyn RolloutSource,
-    ) -> Result<ControlFlow<()>, TrainError>,
+    after_iteration: impl FnMut(&Learner, &IterationMetrics, &mut dyn RolloutSource) -> Result<ControlFlow<()>, TrainError>,
 ) -> Result<RunSummary, TrainError> {
     set_torch_threads(config);
     let dir = RunDir { root: run_dir.to_owned() };
     let run_dir_error = |message: String| TrainError::RunDir { path: run_dir.to_owned(), message };
     std::fs::create_dir_all(dir.checkpoints()).map_err(|e| run_dir_error(format!("cannot create it: {e}")))?;
     let (mut learner, mut history) = if resume {
-        let latest = checkpoint::latest(&dir.checkpoints())?;
-        let learner = checkpoint::load(&latest, config)?;
+        let (latest, learner) = checkpoint::load_latest(&dir.checkpoints(), config)?;
         // Iterations after the checkpoint are redone: drop their records.
         let mut history = metrics::read_all(&dir.metrics())?;
         history.retain(|m| m.iteration <= learner.iteration);
         metrics::rewrite(&dir.metrics(), &history)?;
+        metrics::retain_up_to(&dir.batches(), learner.iteration)?;
+        metrics::retain_up_to(&dir.evaluations(), learner.iteration)?;
         tracing::info!(checkpoint = %latest.display(), iteration = learner.iteration, "resuming");
         (learner, history)
     } else {
@@ -141,27 +155,74 @@ pub fn train_with(
         (Learner::new(config), Vec::new())
     };
     source.publish_policy(&learner.snapshot())?;
+    let mut saved = learner.iteration;
+    let result = iterate_until_done(config, &dir, &mut learner, &mut history, &mut saved, source, after_iteration);
+    if let Err(e) = result {
+        // Interrupted or failed after an iteration that was recorded but not
+        // saved yet: save it (the learner holds the state after it).
+        let recorded = history.last().filter(|m| m.iteration == learner.iteration);
+        if let Some(m) = recorded.filter(|_| learner.iteration > saved) {
+            let score = m.charts.episode_return_mean;
+            match save_checkpoint(&learner, &dir, score) {
+                Ok(()) => tracing::info!(iteration = learner.iteration, error = %e, "final checkpoint written"),
+                Err(save) => tracing::error!(error = %save, "the final checkpoint could not be written"),
+            }
+        }
+        return Err(e);
+    }
+    Ok(RunSummary { learner, history })
+}
+
+/// The iterations until `ppo.total_iterations` or a `Break`, with their
+/// records and checkpoints; `saved` tracks the newest checkpoint's iteration.
+fn iterate_until_done(
+    config: &Config,
+    dir: &RunDir,
+    learner: &mut Learner,
+    history: &mut Vec<IterationMetrics>,
+    saved: &mut u64,
+    source: &mut dyn RolloutSource,
+    mut after_iteration: impl FnMut(
+        &Learner,
+        &IterationMetrics,
+        &mut dyn RolloutSource,
+    ) -> Result<ControlFlow<()>, TrainError>,
+) -> Result<(), TrainError> {
     let run = &config.ppo.run;
     while learner.iteration < config.ppo.total_iterations {
         let m = learner
             .iterate(source)
             .map_err(|source| TrainError::Iteration { iteration: learner.iteration + 1, source })?;
         metrics::append(&dir.metrics(), &m)?;
-        let flow = after_iteration(&learner, &m, source)?;
-        let last = learner.iteration == config.ppo.total_iterations || flow.is_break();
-        if last || learner.iteration % run.checkpoint_every_iterations == 0 {
-            checkpoint::save(&learner, &dir.checkpoints(), m.charts.episode_return_mean)?;
-            checkpoint::prune(&dir.checkpoints(), run.keep_last_checkpoints as usize).map_err(|e| {
-                run_dir_error(format!("cannot delete old checkpoints in {}: {e}", dir.checkpoints().display()))
-            })?;
+        let batches = source.collected_batches();
+        if !batches.is_empty() {
+            let record = metrics::BatchesRecord { iteration: m.iteration, batches: batches.to_vec() };
+            metrics::append_line(&dir.batches(), &record)?;
         }
         history.push(m);
+        let m = history.last().expect("just pushed");
+        let flow = after_iteration(learner, m, source)?;
+        let last = learner.iteration == config.ppo.total_iterations || flow.is_break();
+        if last || learner.iteration % run.checkpoint_every_iterations == 0 {
+            save_checkpoint(learner, dir, m.charts.episode_return_mean)?;
+            *saved = learner.iteration;
+        }
         if last || learner.iteration % run.plot_every_iterations == 0 {
-            plots::draw_all(&history, &dir.plots())?;
+            plots::draw_all(history, &dir.plots())?;
         }
         if flow.is_break() {
             break;
         }
     }
-    Ok(RunSummary { learner, history })
+    Ok(())
+}
+
+/// Writes the learner's checkpoint and prunes the old ones.
+fn save_checkpoint(learner: &Learner, dir: &RunDir, score: Option<f64>) -> Result<(), TrainError> {
+    checkpoint::save(learner, &dir.checkpoints(), score)?;
+    let keep = learner.config.ppo.run.keep_last_checkpoints as usize;
+    checkpoint::prune(&dir.checkpoints(), keep).map_err(|e| TrainError::RunDir {
+        path: dir.root.clone(),
+        message: format!("cannot delete old checkpoints in {}: {e}", dir.checkpoints().display()),
+    })
 }

@@ -110,6 +110,7 @@ struct WireWeights {
 
 fn main() -> Result<()> {
     let args = Args::parse();
+    grasp_protocol::process::restrict_new_files_to_owner();
     grasp_protocol::logging::init(grasp_protocol::logging::LogFormat::Text);
     let config = Config::load(&args.config)?;
     match args.role {

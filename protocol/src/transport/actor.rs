@@ -440,7 +440,17 @@ impl ActorPort {
         self.node.wait(Duration::ZERO).is_err()
     }
 
-    /// True if a learner is subscribed to the batches.
+    /// Removes dead processes' resources if `transport.cleanup_interval_ms`
+    /// has passed since the last time (a `kill -9`ed learner's subscriber
+    /// goes, so [`learner_connected`](Self::learner_connected) turns false);
+    /// returns the dead nodes removed. [`wait`](Self::wait) does this too; an
+    /// actor busy collecting calls it between fragments. Non-blocking.
+    pub fn maintain(&mut self) -> u64 {
+        self.cleaner.run_if_due()
+    }
+
+    /// True if a learner is subscribed to the batches (a crashed one counts
+    /// until it is cleaned, see [`maintain`](Self::maintain)).
     pub fn learner_connected(&self) -> bool {
         self._batches.dynamic_config().number_of_subscribers() > 0
     }

@@ -10,6 +10,13 @@ use std::time::{Duration, Instant};
 use iceoryx2::config::Config as IoxConfig;
 use iceoryx2::prelude::*;
 
+use crate::config::TransportConfig;
+
+use super::node::{iceoryx2_config, run_prefix, RunId};
+
+/// Where POSIX shared memory lives on Linux.
+const SHM_DIR: &str = "/dev/shm";
+
 /// Runs dead-node cleanup at a fixed interval.
 #[derive(Debug)]
 pub struct Cleaner {
@@ -91,4 +98,55 @@ pub fn node_census(config: &IoxConfig) -> NodeCensus {
         tracing::warn!(error = ?e, "cannot list the run's iceoryx2 nodes");
     }
     census
+}
+
+/// For a process whose ports of `run` are dropped (a clean exit): removes
+/// dead processes' resources and, when no node of the run is left, the
+/// run's node-counter segment (`/dev/shm/<prefix><run>_*.global_mgmt`),
+/// which iceoryx2 keeps by design; so a run whose processes all ended
+/// leaves nothing in `/dev/shm`. A process that joins at that moment
+/// creates the segment anew. Returns the files removed.
+pub fn remove_run_leftovers(transport: &TransportConfig, run: &RunId) -> usize {
+    let config = iceoryx2_config(transport, run);
+    Node::<ipc::Service>::try_cleanup_dead_nodes(&config);
+    let census = node_census(&config);
+    if !census.alive.is_empty() || !census.dead.is_empty() || census.other > 0 {
+        return 0;
+    }
+    let prefix = run_prefix(transport, run);
+    let Ok(entries) = std::fs::read_dir(SHM_DIR) else { return 0 };
+    let mut removed = 0;
+    for entry in entries.filter_map(Result::ok) {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if is_node_counter_of(&name, &prefix) && std::fs::remove_file(entry.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    if removed > 0 {
+        tracing::debug!(run = %run, removed, "removed the run's last iceoryx2 segment");
+    }
+    removed
+}
+
+/// `<prefix><40 hex digits>_node.<version>.global_mgmt`: the run's own
+/// counter, not that of a run whose id merely starts with this one's.
+fn is_node_counter_of(name: &str, prefix: &str) -> bool {
+    let Some(rest) = name.strip_prefix(prefix) else { return false };
+    rest.len() > 40
+        && rest.as_bytes()[..40].iter().all(u8::is_ascii_hexdigit)
+        && rest[40..].starts_with("_node.")
+        && rest.ends_with(".global_mgmt")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_node_counter_of;
+
+    #[test]
+    fn only_the_runs_own_node_counter_matches() {
+        let hash = "9204dd183d1c4d8e1ff592a30766ffa6765aa8b5";
+        assert!(is_node_counter_of(&format!("grasp_r1_{hash}_node.0_9_3.global_mgmt"), "grasp_r1_"));
+        assert!(!is_node_counter_of(&format!("grasp_r1_x_{hash}_node.0_9_3.global_mgmt"), "grasp_r1_"));
+        assert!(!is_node_counter_of(&format!("grasp_r1_{hash}_ab.data"), "grasp_r1_"));
+    }
 }

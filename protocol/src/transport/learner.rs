@@ -54,6 +54,13 @@ impl ReceivedBatch {
         &self.sample.payload()[..self.header().transitions as usize]
     }
 
+    /// The sending actor port's iceoryx2 id: unique per actor process, so
+    /// (port id, [`BatchHeader::sequence`]) names a batch across actor
+    /// restarts (a restarted actor starts its sequence over).
+    pub fn port_id(&self) -> String {
+        self.sample.origin().to_string()
+    }
+
     /// Nanoseconds since the actor loaned the batch (same-host monotonic clock).
     pub fn age_ns(&self) -> u64 {
         monotonic_ns().saturating_sub(self.header().loan_time_ns)

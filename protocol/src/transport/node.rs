@@ -68,11 +68,39 @@ pub fn open_node(transport: &TransportConfig, run: &RunId, name: &str) -> Result
     let config = iceoryx2_config(transport, run);
     let node_name =
         NodeName::new(name).map_err(|_| NodeOpenError::Name { name: name.to_owned(), run: run.to_string() })?;
-    NodeBuilder::new()
+    let node = NodeBuilder::new()
         .name(&node_name)
         .config(&config)
         .create::<ipc::Service>()
-        .map_err(|cause| NodeOpenError::Create { run: run.to_string(), prefix: run_prefix(transport, run), cause })
+        .map_err(|cause| NodeOpenError::Create { run: run.to_string(), prefix: run_prefix(transport, run), cause })?;
+    restrict_directories(&config);
+    Ok(node)
+}
+
+/// iceoryx2 makes its files owner-only but its folders (`/tmp/iceoryx2`,
+/// its `nodes/` and `services/`, one folder per node) group-readable
+/// (0750), which shows the group the names of the runs and nodes. This
+/// process's own folders among them are made owner-only (0700); iceoryx2
+/// works on with that (its processes of a run share one user).
+fn restrict_directories(config: &IoxConfig) {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let folder = |p: &Path| std::path::PathBuf::from(p.to_string());
+    let nodes = folder(&config.global.node_dir());
+    let mut folders = vec![folder(config.global.root_path()), nodes.clone(), folder(&config.global.service_dir())];
+    if let Ok(entries) = std::fs::read_dir(&nodes) {
+        folders.extend(entries.filter_map(Result::ok).map(|e| e.path()).filter(|p| p.is_dir()));
+    }
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    let me = unsafe { libc::geteuid() };
+    for folder in folders {
+        let Ok(meta) = std::fs::symlink_metadata(&folder) else { continue };
+        let mode = meta.mode();
+        if meta.is_dir() && meta.uid() == me && mode & 0o077 != 0 {
+            if let Err(e) = std::fs::set_permissions(&folder, std::fs::Permissions::from_mode(mode & 0o700)) {
+                tracing::debug!(folder = %folder.display(), error = %e, "cannot make an iceoryx2 folder owner-only");
+            }
+        }
+    }
 }
 
 /// iceoryx2 logs to the console at `Info` by default, and its warnings

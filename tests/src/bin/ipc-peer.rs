@@ -86,6 +86,7 @@ enum Role {
 }
 
 fn main() {
+    grasp_protocol::process::restrict_new_files_to_owner();
     grasp_protocol::logging::init(grasp_protocol::logging::LogFormat::Text);
     if let Err(e) = run() {
         eprintln!("ipc-peer: error: {e:#}");

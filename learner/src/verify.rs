@@ -1,0 +1,212 @@
+//! `learner verify-run`: checks that a distributed run directory holds
+//! together after crashes and restarts (what `deploy/chaos.sh` asks at the end).
+//!
+//! - `metrics.jsonl`: iterations 1, 2, … n with no gap or repeat; policy
+//!   versions +1 and env steps + samples per iteration.
+//! - `batches.jsonl`: one record per iteration of `metrics.jsonl`; every
+//!   batch whole (`transport.transitions_per_batch` transitions, so no part
+//!   of a batch was used), none used twice (named by its sender's port and
+//!   sequence number), made by weights not newer than the iteration's and
+//!   at most `training.max_policy_lag` versions older; their transitions add
+//!   up to the iteration's samples.
+//! - `evaluations.jsonl`: strictly increasing iterations, none after n.
+//! - `checkpoints/`: every complete checkpoint loads under the config and
+//!   agrees with `metrics.jsonl` at its iteration; when the run ended
+//!   (`summary.json`), the newest is at iteration n.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use grasp_protocol::config::Config;
+
+use crate::checkpoint::{self, CheckpointLoadError};
+use crate::metrics::{self, BatchesRecord, IterationMetrics, MetricsError};
+use crate::run::RunDir;
+
+/// What a consistent run directory holds.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct RunCheck {
+    /// Iterations in `metrics.jsonl` (1..=n).
+    pub iterations: u64,
+    /// Batches used over all iterations.
+    pub batches: u64,
+    /// Distinct actor ports (actor processes) whose batches were used.
+    pub actor_ports: u64,
+    /// Distinct actor ids whose batches were used.
+    pub actor_ids: u64,
+    /// Evaluations recorded.
+    pub evaluations: u64,
+    /// Complete checkpoints on disk.
+    pub checkpoints: u64,
+    /// Iteration of the newest checkpoint.
+    pub newest_checkpoint: u64,
+    /// Whether `summary.json` exists (the run ended).
+    pub finished: bool,
+}
+
+/// The run directory is inconsistent, or cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum VerifyError {
+    /// A log could not be read.
+    #[error(transparent)]
+    Read(#[from] MetricsError),
+    /// A checkpoint does not load.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointLoadError),
+    /// Something does not hold together.
+    #[error("{path}: {message}")]
+    Inconsistent {
+        /// The file where it shows.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn inconsistent(path: &Path, message: String) -> VerifyError {
+    VerifyError::Inconsistent { path: path.to_owned(), message }
+}
+
+/// Checks the run directory `run_dir` of a run trained with `config` (see the module docs).
+pub fn verify_run(run_dir: &Path, config: &Config) -> Result<RunCheck, VerifyError> {
+    let dir = RunDir { root: run_dir.to_owned() };
+    let history = metrics::read_all(&dir.metrics())?;
+    if history.is_empty() {
+        return Err(inconsistent(&dir.metrics(), "no iteration recorded".into()));
+    }
+    check_metrics(&dir.metrics(), &history)?;
+    let (batches, actor_ports, actor_ids) = check_batches(&dir.batches(), &history, config)?;
+    let n = history.len() as u64;
+    let evaluations = check_evaluations(&dir.evaluations(), n)?;
+    let finished = run_dir.join("summary.json").exists();
+    let all = checkpoint::list(&dir.checkpoints());
+    for (iteration, json, _) in &all {
+        let learner = checkpoint::load(json, config)?;
+        let m = history.get((*iteration as usize).wrapping_sub(1)).filter(|m| m.iteration == *iteration);
+        let agrees = m.is_some_and(|m| m.policy_version == learner.policy_version && m.env_steps == learner.env_steps);
+        if !agrees {
+            return Err(inconsistent(
+                json,
+                format!(
+                    "checkpoint at iteration {iteration} (policy version {}, {} env steps) does not match metrics.jsonl",
+                    learner.policy_version, learner.env_steps
+                ),
+            ));
+        }
+    }
+    let newest_checkpoint = all.last().map_or(0, |c| c.0);
+    if finished && newest_checkpoint != n {
+        return Err(inconsistent(
+            &dir.checkpoints(),
+            format!("the run ended at iteration {n} but the newest checkpoint is at {newest_checkpoint}"),
+        ));
+    }
+    Ok(RunCheck {
+        iterations: n,
+        batches,
+        actor_ports,
+        actor_ids,
+        evaluations,
+        checkpoints: all.len() as u64,
+        newest_checkpoint,
+        finished,
+    })
+}
+
+fn check_metrics(path: &Path, history: &[IterationMetrics]) -> Result<(), VerifyError> {
+    let mut previous: Option<&IterationMetrics> = None;
+    for (i, m) in history.iter().enumerate() {
+        let expected = i as u64 + 1;
+        if m.iteration != expected {
+            return Err(inconsistent(
+                path,
+                format!("line {}: iteration {} where {expected} was due (a gap or a repeat)", i + 1, m.iteration),
+            ));
+        }
+        let (version, steps) =
+            previous.map_or((m.policy_version.saturating_sub(1), 0), |p| (p.policy_version, p.env_steps));
+        if m.policy_version != version + 1 || m.env_steps != steps + m.samples {
+            return Err(inconsistent(
+                path,
+                format!(
+                    "iteration {}: policy version {} and env steps {} do not follow from the previous iteration's {version} and {steps} plus {} samples",
+                    m.iteration, m.policy_version, m.env_steps, m.samples
+                ),
+            ));
+        }
+        previous = Some(m);
+    }
+    Ok(())
+}
+
+/// (batches, distinct ports, distinct actor ids).
+fn check_batches(
+    path: &Path,
+    history: &[IterationMetrics],
+    config: &Config,
+) -> Result<(u64, u64, u64), VerifyError> {
+    let records: Vec<BatchesRecord> = metrics::read_lines(path)?;
+    if records.len() != history.len() {
+        return Err(inconsistent(
+            path,
+            format!("{} records for {} iterations in metrics.jsonl", records.len(), history.len()),
+        ));
+    }
+    let whole = config.transport.transitions_per_batch;
+    let max_lag = config.training.max_policy_lag;
+    let mut used: HashMap<(&str, u64), u64> = HashMap::new();
+    let mut ids = std::collections::BTreeSet::new();
+    let mut total = 0u64;
+    for (r, m) in records.iter().zip(history) {
+        if r.iteration != m.iteration {
+            return Err(inconsistent(path, format!("iteration {} where {} was due", r.iteration, m.iteration)));
+        }
+        let mut samples = 0u64;
+        for b in &r.batches {
+            let at = format!("iteration {}: batch {} of actor {} (port {})", r.iteration, b.sequence, b.actor_id, b.port);
+            if b.transitions != whole {
+                return Err(inconsistent(path, format!("{at} has {} transitions, not {whole}", b.transitions)));
+            }
+            let acting = m.policy_version.saturating_sub(1);
+            if b.policy_version > acting || acting - b.policy_version > max_lag {
+                return Err(inconsistent(
+                    path,
+                    format!(
+                        "{at} comes from weights version {}; the iteration trained on version {acting} with lag at most {max_lag}",
+                        b.policy_version
+                    ),
+                ));
+            }
+            if let Some(first) = used.insert((b.port.as_str(), b.sequence), r.iteration) {
+                return Err(inconsistent(path, format!("{at} was already used in iteration {first}")));
+            }
+            ids.insert(b.actor_id);
+            samples += b.transitions;
+        }
+        if samples != m.samples {
+            return Err(inconsistent(
+                path,
+                format!("iteration {}: the batches hold {samples} transitions, metrics.jsonl says {}", r.iteration, m.samples),
+            ));
+        }
+        total += r.batches.len() as u64;
+    }
+    let ports = used.keys().map(|(p, _)| *p).collect::<std::collections::BTreeSet<_>>().len() as u64;
+    Ok((total, ports, ids.len() as u64))
+}
+
+fn check_evaluations(path: &Path, n: u64) -> Result<u64, VerifyError> {
+    let records: Vec<serde_json::Value> = metrics::read_lines(path)?;
+    let mut last = 0u64;
+    for v in &records {
+        let iteration = v.get("iteration").and_then(serde_json::Value::as_u64).unwrap_or(0);
+        if iteration <= last || iteration > n {
+            return Err(inconsistent(
+                path,
+                format!("evaluation after iteration {iteration} follows one after {last} (run of {n} iterations)"),
+            ));
+        }
+        last = iteration;
+    }
+    Ok(records.len() as u64)
+}
