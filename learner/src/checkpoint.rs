@@ -393,9 +393,25 @@ pub fn load_latest(folder: &Path, config: &Config) -> Result<(PathBuf, Learner),
     }
 }
 
-/// Deletes all checkpoints but the newest `keep_last` and the best-scoring one.
+/// Deletes all checkpoints but the newest `keep_last` and the best-scoring
+/// one, and what a learner killed while saving left behind (temporary
+/// files, a weights file whose record was never written).
 pub fn prune(folder: &Path, keep_last: usize) -> std::io::Result<()> {
     let all = list(folder);
+    let complete: std::collections::BTreeSet<String> =
+        all.iter().map(|(n, _, _)| format!("{}.safetensors", stem(*n))).collect();
+    let newest = all.last().map_or(0, |c| c.0);
+    for entry in std::fs::read_dir(folder)?.filter_map(Result::ok) {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let temporary = name.starts_with(".iteration-") && name.contains(".tmp.");
+        // An orphan older than the newest record: its save was cut off.
+        let orphan = name.strip_prefix("iteration-").and_then(|r| r.strip_suffix(".safetensors")).is_some_and(|n| {
+            !complete.contains(&name) && n.parse::<u64>().is_ok_and(|n| n < newest)
+        });
+        if temporary || orphan {
+            std::fs::remove_file(entry.path())?;
+        }
+    }
     let best = all.iter().filter_map(|(n, _, s)| s.map(|s| (*n, s))).max_by(|a, b| a.1.total_cmp(&b.1)).map(|(n, _)| n);
     let cut = all.len().saturating_sub(keep_last);
     for (n, json, _) in &all[..cut] {

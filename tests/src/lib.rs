@@ -245,3 +245,211 @@ pub fn ipc_peer(name: &str, config: &std::path::Path, run: &str, args: &[&str]) 
             .args(args),
     )
 }
+
+/// A tiny training config in `dir` (report.toml made small: the full
+/// observation, 2 s episodes, 512 samples per iteration, a 32-unit
+/// network, an evaluation every 2 iterations), with `overrides` replacing
+/// any of those or other `key = value` lines. Returns its path.
+pub fn tiny_training_config(dir: &std::path::Path, overrides: &[(&str, &str)]) -> PathBuf {
+    let base: [(&str, &str); 13] = [
+        ("preset", "\"full\""),
+        ("time_limit_s", "2.0"),
+        ("total_iterations", "10"),
+        ("samples_per_iteration", "512"),
+        ("minibatch_size", "128"),
+        ("discount", "0.95"),
+        ("step_size", "1e-3"),
+        ("hidden_sizes", "[32]"),
+        ("initial_log_std", "[-1.6, 0.0]"),
+        ("eval_every_iterations", "2"),
+        ("eval_episodes", "4"),
+        ("final_eval_episodes", "6"),
+        ("learner_gone_timeout_s", "30.0"),
+    ];
+    let mut all: Vec<(&str, &str)> =
+        base.iter().map(|(k, v)| (*k, overrides.iter().find(|(o, _)| o == k).map_or(*v, |(_, v)| *v))).collect();
+    all.extend(overrides.iter().filter(|(o, _)| !base.iter().any(|(k, _)| k == o)));
+    write_test_config(dir, &all)
+}
+
+/// A process whose stdout and stderr go to files (`<dir>/<name>.out`,
+/// `<dir>/<name>.err`, appended), so a test reads its log while it runs.
+/// Killed on drop.
+pub struct LoggedProcess {
+    name: String,
+    child: Child,
+    stdout: PathBuf,
+    stderr: PathBuf,
+}
+
+impl LoggedProcess {
+    /// Starts `command` with its output going to files in `dir` named after `name`.
+    pub fn spawn(name: &str, dir: &std::path::Path, command: &mut Command) -> Self {
+        let stdout = dir.join(format!("{name}.out"));
+        let stderr = dir.join(format!("{name}.err"));
+        let open =
+            |p: &PathBuf| std::fs::OpenOptions::new().create(true).append(true).open(p).expect("a log file opens");
+        let child = command
+            .stdin(std::process::Stdio::null())
+            .stdout(open(&stdout))
+            .stderr(open(&stderr))
+            .spawn()
+            .unwrap_or_else(|e| panic!("{name}: cannot start: {e}"));
+        Self { name: name.to_owned(), child, stdout, stderr }
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// What it wrote on stdout so far.
+    pub fn stdout(&self) -> String {
+        std::fs::read_to_string(&self.stdout).unwrap_or_default()
+    }
+
+    /// What it wrote on stderr so far.
+    pub fn stderr(&self) -> String {
+        std::fs::read_to_string(&self.stderr).unwrap_or_default()
+    }
+
+    /// True while it runs.
+    pub fn alive(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+
+    /// `kill -9`, then reaps it (an unreaped zombie would still count as alive).
+    pub fn kill9(&mut self) {
+        let _ = self.child.kill();
+        self.child.wait().expect("the killed process can be reaped");
+    }
+
+    /// Sends SIGTERM.
+    pub fn terminate(&self) {
+        let status = Command::new("kill").args(["-TERM", &self.pid().to_string()]).status().expect("kill runs");
+        assert!(status.success(), "{}: SIGTERM could not be sent", self.name);
+    }
+
+    /// Waits for the exit (watchdog: killed and panics after `limit`);
+    /// returns the exit code (`None` if ended by a signal).
+    pub fn wait(&mut self, limit: Duration) -> Option<i32> {
+        let start = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().expect("the child can be waited on") {
+                return status.code();
+            }
+            if start.elapsed() > limit {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                panic!("watchdog: {} ran longer than {limit:?}\nstderr:\n{}", self.name, self.stderr());
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Polls `done` on this process's stdout until it holds (watchdog:
+    /// panics after `limit`, or when the process ends first).
+    pub fn wait_for_stdout(&mut self, limit: Duration, what: &str, mut done: impl FnMut(&str) -> bool) {
+        let start = Instant::now();
+        loop {
+            if done(&self.stdout()) {
+                return;
+            }
+            assert!(self.alive(), "{} ended before {what}\nstderr:\n{}", self.name, self.stderr());
+            assert!(start.elapsed() < limit, "watchdog: {} gave no {what} within {limit:?}", self.name);
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for LoggedProcess {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// CPU time (user + system) a process has used, in seconds, from
+/// `/proc/PID/stat` (Linux's clock ticks are 1/100 s).
+pub fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("the process's stat is readable");
+    // The command name may hold spaces: fields count from after its ')'.
+    let after = &stat[stat.rfind(')').expect("stat has the command in parentheses") + 2..];
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    let ticks: u64 = fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap();
+    ticks as f64 / 100.0
+}
+
+/// The names of the files of run `run` in `/dev/shm` (prefix `grasp_`, as in report.toml).
+pub fn run_shm_files(run: &str) -> Vec<String> {
+    let prefix = format!("grasp_{run}_");
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.filter_map(Result::ok)
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// `learner train --source ipc --progress json` of run `run` in `run_dir`
+/// with `extra` arguments; output in `log_dir/<name>.{out,err}`.
+pub fn start_learner(
+    name: &str,
+    log_dir: &std::path::Path,
+    config: &std::path::Path,
+    run: &str,
+    run_dir: &std::path::Path,
+    extra: &[&str],
+) -> LoggedProcess {
+    LoggedProcess::spawn(
+        name,
+        log_dir,
+        Command::new(binary("learner"))
+            .args(["--log-format", "json", "train", "--progress", "json", "--run-id", run, "--config"])
+            .arg(config)
+            .arg("--run-dir")
+            .arg(run_dir)
+            .args(extra)
+            .env("RUST_LOG", "info"),
+    )
+}
+
+/// `actor run` as actor `id` of run `run`; output in `log_dir/<name>.{out,err}`.
+pub fn start_actor(name: &str, log_dir: &std::path::Path, config: &std::path::Path, run: &str, id: u32) -> LoggedProcess {
+    LoggedProcess::spawn(
+        name,
+        log_dir,
+        Command::new(binary("actor"))
+            .args(["--log-format", "json", "run", "--run-id", run, "--actor-id", &id.to_string(), "--config"])
+            .arg(config)
+            .env("RUST_LOG", "info"),
+    )
+}
+
+/// The iterations the learner reported on stdout so far (`--progress json`).
+pub fn iterations_done(stdout: &str) -> u64 {
+    stdout
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["event"] == "iteration")
+        .filter_map(|v| v["iteration"].as_u64())
+        .max()
+        .unwrap_or(0)
+}
+
+/// `learner verify-run` on `run_dir`: its `key value` lines, or a panic with its message.
+pub fn verify_run(config: &std::path::Path, run_dir: &std::path::Path) -> std::collections::BTreeMap<String, String> {
+    let out = run_with_watchdog(
+        Command::new(binary("learner")).arg("verify-run").arg("--config").arg(config).arg("--run-dir").arg(run_dir),
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "verify-run: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.split_once(' ').map(|(k, v)| (k.to_owned(), v.to_owned())))
+        .collect()
+}

@@ -8,32 +8,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use grasp_tests::{binary, unique_run_id, wait_with_watchdog, write_test_config};
+use grasp_tests::{binary, run_shm_files, tiny_training_config, unique_run_id, wait_with_watchdog};
 use serde_json::Value;
 
 const LIMIT: Duration = Duration::from_secs(240);
 
 /// A tiny training config in `dir`.
 fn tiny_config(dir: &Path, iterations: u64) -> PathBuf {
-    let iterations = iterations.to_string();
-    write_test_config(
-        dir,
-        &[
-            ("preset", "\"full\""),
-            ("time_limit_s", "2.0"),
-            ("total_iterations", &iterations),
-            ("samples_per_iteration", "512"),
-            ("minibatch_size", "128"),
-            ("discount", "0.95"),
-            ("step_size", "1e-3"),
-            ("hidden_sizes", "[32]"),
-            ("initial_log_std", "[-1.6, 0.0]"),
-            ("eval_every_iterations", "2"),
-            ("eval_episodes", "4"),
-            ("final_eval_episodes", "6"),
-            ("learner_gone_timeout_s", "30.0"),
-        ],
-    )
+    tiny_training_config(dir, &[("total_iterations", &iterations.to_string())])
 }
 
 fn learner(config: &Path, run: &str, run_dir: &Path) -> Child {
@@ -82,14 +64,10 @@ fn summary(run_dir: &Path) -> Value {
     serde_json::from_str(&text).expect("summary.json is JSON")
 }
 
-/// No shared-memory file of the run is left behind (iceoryx2's
-/// process-wide `*.global_mgmt` segment aside, which it keeps by design;
-/// `deploy/run_local.sh` removes that one too).
+/// No shared-memory file of the run is left behind: the last process of
+/// the run to end removes iceoryx2's node-counter segment too.
 fn assert_no_shared_memory(run: &str) {
-    let left: Vec<String> = std::fs::read_dir("/dev/shm")
-        .map(|d| d.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect())
-        .unwrap_or_default();
-    let ours: Vec<&String> = left.iter().filter(|n| n.contains(run) && !n.ends_with(".global_mgmt")).collect();
+    let ours = run_shm_files(run);
     assert!(ours.is_empty(), "shared memory of run {run} left behind: {ours:?}");
 }
 

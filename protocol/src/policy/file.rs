@@ -284,7 +284,9 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, path)?;
+        // The rename itself survives a power cut only once the folder is synced.
+        std::fs::File::open(folder)?.sync_all()
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);

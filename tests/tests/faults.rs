@@ -1,0 +1,172 @@
+//! Faults in a distributed training run, with real processes (`learner
+//! train`, `actor run`): `kill -9` of the learner (the actors wait without
+//! spinning and rejoin the resumed learner), SIGTERM to the learner (a final
+//! checkpoint, stop to the actors, no shared memory left) and to an actor
+//! (a clean exit), and the shared memory of a run whose every process was
+//! `kill -9`ed (it does not block the same run started again). Each test
+//! has its own folder and run id; watchdogs, no timing assertions. The
+//! measured numbers (CPU of waiting actors, iterations lost) are printed.
+
+use std::path::Path;
+use std::time::Duration;
+
+use grasp_tests::{
+    cpu_seconds, iterations_done, run_shm_files, start_actor, start_learner, tiny_training_config, unique_run_id,
+    verify_run, LoggedProcess,
+};
+use serde_json::Value;
+
+const LIMIT: Duration = Duration::from_secs(240);
+
+/// The last JSON line a process printed on stdout (an actor's report).
+fn report(p: &LoggedProcess) -> Value {
+    let stdout = p.stdout();
+    let last = stdout.lines().rev().find_map(|l| serde_json::from_str::<Value>(l).ok());
+    last.unwrap_or_else(|| panic!("no JSON report on stdout: {stdout}"))
+}
+
+/// Lines of `metrics.jsonl` (complete iterations recorded).
+fn recorded_iterations(run_dir: &Path) -> u64 {
+    std::fs::read_to_string(run_dir.join("metrics.jsonl")).map_or(0, |t| t.lines().count() as u64)
+}
+
+/// The iteration the learner resumed from, from its log.
+fn resumed_from(learner: &LoggedProcess) -> u64 {
+    let stderr = learner.stderr();
+    let line = stderr
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .find(|v| v["message"] == "resuming");
+    let line = line.unwrap_or_else(|| panic!("the learner logged no \"resuming\" line:\n{stderr}"));
+    line["iteration"].as_u64().expect("the resuming line names the iteration")
+}
+
+fn assert_stopped(actor: &mut LoggedProcess, name: &str) {
+    assert_eq!(actor.wait(LIMIT), Some(0), "{name}: {}", actor.stderr());
+    assert_eq!(report(actor)["end"], "stopped", "{name}: {}", actor.stdout());
+}
+
+#[test]
+fn after_kill_9_of_the_learner_the_actors_wait_without_spinning_and_rejoin_the_resumed_learner() {
+    let dir = tempfile::tempdir().unwrap();
+    let every = 3u64;
+    let config = tiny_training_config(
+        dir.path(),
+        &[
+            ("total_iterations", "16"),
+            ("checkpoint_every_iterations", "3"),
+            ("collect_retry_s", "2.0"),
+            ("cleanup_interval_ms", "100"),
+            ("learner_gone_timeout_s", "120.0"),
+        ],
+    );
+    let run = unique_run_id("learner-kill");
+    let run_dir = dir.path().join("run");
+    let mut learner = start_learner("learner-1", dir.path(), &config, &run, &run_dir, &[]);
+    let mut actors = [0, 1].map(|i| start_actor(&format!("actor-{i}"), dir.path(), &config, &run, i));
+    learner.wait_for_stdout(LIMIT, "iteration 5", |out| iterations_done(out) >= 5);
+    learner.kill9();
+    let recorded = recorded_iterations(&run_dir);
+
+    // The actors notice, stop collecting and wait: neither exit nor spin.
+    std::thread::sleep(Duration::from_secs(1));
+    let before: Vec<f64> = actors.iter().map(|a| cpu_seconds(a.pid())).collect();
+    let window = 3.0;
+    std::thread::sleep(Duration::from_secs_f64(window));
+    for (i, a) in actors.iter_mut().enumerate() {
+        assert!(a.alive(), "actor {i} must wait for the learner, not exit: {}", a.stderr());
+        let share = (cpu_seconds(a.pid()) - before[i]) / window;
+        eprintln!("waiting_actor_cpu_fraction actor-{i} {share:.4}");
+        assert!(share < 0.5, "actor {i} used {share:.2} of a core while the learner was dead: it spins or collects");
+    }
+
+    let mut resumed = start_learner("learner-2", dir.path(), &config, &run, &run_dir, &["--resume"]);
+    assert_eq!(resumed.wait(LIMIT), Some(0), "{}", resumed.stderr());
+    let from = resumed_from(&resumed);
+    let lost = recorded - from;
+    eprintln!("learner_restart_lost_iterations {lost} (recorded {recorded}, resumed from {from}, checkpoint every {every})");
+    assert!(lost <= every, "resuming lost {lost} iterations; at most one checkpoint interval ({every}) may be lost");
+    for (i, a) in actors.iter_mut().enumerate() {
+        assert_stopped(a, &format!("actor {i}"));
+        assert!(a.stderr().contains("a restarted learner's weights arrived"), "actor {i} rejoined the new learner");
+    }
+    let check = verify_run(&config, &run_dir);
+    assert_eq!(check["iterations"], "16", "{check:?}");
+    assert_eq!(check["finished"], "true", "{check:?}");
+    assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
+}
+
+#[test]
+fn sigterm_to_the_learner_writes_a_final_checkpoint_stops_the_actors_and_leaves_no_shared_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    // No periodic checkpoint before the end: the one found is the final one.
+    let config = tiny_training_config(
+        dir.path(),
+        &[("total_iterations", "12"), ("checkpoint_every_iterations", "1000"), ("eval_every_iterations", "0")],
+    );
+    let run = unique_run_id("learner-term");
+    let run_dir = dir.path().join("run");
+    let mut learner = start_learner("learner-1", dir.path(), &config, &run, &run_dir, &[]);
+    let mut actor = start_actor("actor-0", dir.path(), &config, &run, 0);
+    learner.wait_for_stdout(LIMIT, "iteration 3", |out| iterations_done(out) >= 3);
+    learner.terminate();
+    assert_eq!(learner.wait(LIMIT), Some(130), "SIGTERM: exit status 130\n{}", learner.stderr());
+    let n = recorded_iterations(&run_dir);
+    let final_checkpoint = run_dir.join(format!("checkpoints/iteration-{n:08}.json"));
+    assert!(final_checkpoint.exists(), "the final checkpoint at iteration {n} was written");
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["stop_reason"], "interrupted");
+    assert_stopped(&mut actor, "actor 0");
+    assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
+
+    // The run continues from the final checkpoint, losing nothing.
+    let mut resumed = start_learner("learner-2", dir.path(), &config, &run, &run_dir, &["--resume"]);
+    let mut actor = start_actor("actor-0b", dir.path(), &config, &run, 0);
+    assert_eq!(resumed.wait(LIMIT), Some(0), "{}", resumed.stderr());
+    assert_eq!(resumed_from(&resumed), n, "resumed from the final checkpoint");
+    assert_stopped(&mut actor, "actor 0 (second)");
+    assert_eq!(verify_run(&config, &run_dir)["iterations"], "12");
+    assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
+}
+
+#[test]
+fn an_actor_ends_cleanly_on_sigterm() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = tiny_training_config(dir.path(), &[]);
+    let run = unique_run_id("actor-term");
+    let mut actor = start_actor("actor-0", dir.path(), &config, &run, 0);
+    let start = std::time::Instant::now();
+    while !actor.stderr().contains("waiting for the learner's weights") {
+        assert!(actor.alive() && start.elapsed() < LIMIT, "the actor did not start: {}", actor.stderr());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    actor.terminate();
+    assert_eq!(actor.wait(LIMIT), Some(0), "{}", actor.stderr());
+    assert_eq!(report(&actor)["end"], "terminated");
+    assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
+}
+
+#[test]
+fn stale_shared_memory_of_a_run_whose_every_process_was_killed_does_not_block_it_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let config =
+        tiny_training_config(dir.path(), &[("total_iterations", "10"), ("checkpoint_every_iterations", "2")]);
+    let run = unique_run_id("stale");
+    let run_dir = dir.path().join("run");
+    let mut learner = start_learner("learner-1", dir.path(), &config, &run, &run_dir, &[]);
+    let mut actor = start_actor("actor-0", dir.path(), &config, &run, 0);
+    learner.wait_for_stdout(LIMIT, "iteration 3", |out| iterations_done(out) >= 3);
+    actor.kill9();
+    learner.kill9();
+    let stale = run_shm_files(&run);
+    eprintln!("stale_shm_files {}", stale.len());
+    assert!(!stale.is_empty(), "kill -9 of every process leaves the run's shared memory behind");
+
+    // The same run id again, nothing cleaned by hand.
+    let mut learner = start_learner("learner-2", dir.path(), &config, &run, &run_dir, &["--resume"]);
+    let mut actor = start_actor("actor-0b", dir.path(), &config, &run, 0);
+    assert_eq!(learner.wait(LIMIT), Some(0), "{}", learner.stderr());
+    assert_stopped(&mut actor, "actor 0");
+    assert_eq!(verify_run(&config, &run_dir)["iterations"], "10");
+    assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
+}
