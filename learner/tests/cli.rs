@@ -79,3 +79,31 @@ fn bench_prints_the_two_json_lines() {
         assert!(l["value"].as_f64().is_some_and(|v| v.is_finite() && v > 0.0), "{l}");
     }
 }
+
+#[test]
+fn resume_with_a_corrupt_newest_checkpoint_exits_2_naming_the_newest_good_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = short_config(dir.path());
+    let text = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(&config, text.replacen("checkpoint_every_iterations = 10", "checkpoint_every_iterations = 2", 1))
+        .unwrap();
+    let run_dir = dir.path().join("run");
+    let train = |resume: bool| {
+        let mut c = learner();
+        c.arg("train").arg("--config").arg(&config).arg("--run-dir").arg(&run_dir);
+        c.args(["--source", "demo-point-reach"]);
+        if resume {
+            c.arg("--resume");
+        }
+        run(&mut c)
+    };
+    assert!(train(false).status.success());
+    let newest = run_dir.join("checkpoints/iteration-00000004.json");
+    let text = std::fs::read(&newest).unwrap();
+    std::fs::write(&newest, &text[..text.len() / 3]).unwrap();
+    let out = train(true);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("iteration-00000004.json") && stderr.contains("truncated"), "{stderr}");
+    assert!(stderr.contains("the newest good checkpoint is") && stderr.contains("iteration-00000002.json"), "{stderr}");
+}
