@@ -46,3 +46,47 @@ fn systemd_units_pass_systemd_analyze_verify() {
     let ours: Vec<&str> = stderr.lines().filter(|l| l.contains("grasp")).collect();
     assert!(ours.is_empty(), "systemd-analyze complains about the grasp units:\n{}", ours.join("\n"));
 }
+
+/// The `Key=value` settings of a unit file's `[Service]` section.
+fn service_settings(text: &str) -> Vec<(String, String)> {
+    let mut in_service = false;
+    let mut out = Vec::new();
+    for line in text.lines().map(str::trim) {
+        if line.starts_with('[') {
+            in_service = line == "[Service]";
+        } else if in_service && !line.starts_with('#') {
+            if let Some((k, v)) = line.split_once('=') {
+                out.push((k.trim().to_owned(), v.trim().to_owned()));
+            }
+        }
+    }
+    out
+}
+
+/// Checked on the text, so it runs where systemd is missing too.
+#[test]
+fn the_units_run_as_an_unprivileged_user_with_owner_only_files_and_open_no_socket() {
+    let source = repo_root().join("deploy/systemd");
+    for name in ["grasp-learner.service", "grasp-actor@.service"] {
+        let text = std::fs::read_to_string(source.join(name)).unwrap();
+        let settings = service_settings(&text);
+        let get = |key: &str| settings.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str());
+        assert_eq!(get("User"), Some("grasp"), "{name}: runs as the unprivileged grasp user");
+        assert_eq!(get("Group"), Some("grasp"), "{name}");
+        assert_eq!(get("UMask"), Some("0077"), "{name}: files readable by their owner only");
+        assert_eq!(get("NoNewPrivileges"), Some("yes"), "{name}");
+        assert_eq!(get("CapabilityBoundingSet"), Some(""), "{name}: no capabilities");
+        assert_eq!(get("RemoveIPC"), Some("no"), "{name}: iceoryx2's shared memory survives a unit's stop");
+        assert_eq!(get("PrivateTmp"), Some("no"), "{name}: every unit sees the same /tmp/iceoryx2");
+        for forbidden in ["DynamicUser", "AmbientCapabilities"] {
+            assert!(get(forbidden).is_none(), "{name}: {forbidden} must not be set");
+        }
+        assert!(get("ExecStart").is_some_and(|e| !e.contains("sudo")), "{name}");
+        assert!(!text.contains("ListenStream") && !text.contains("ListenDatagram"), "{name}: no socket");
+    }
+    // The crash policy: restarted on failure (a kill -9, exit 3), the learner with --resume-if-present.
+    let learner = std::fs::read_to_string(source.join("grasp-learner.service")).unwrap();
+    let settings = service_settings(&learner);
+    assert!(settings.iter().any(|(k, v)| k == "Restart" && v == "on-failure"));
+    assert!(settings.iter().any(|(k, v)| k == "ExecStart" && v.contains("--resume-if-present")));
+}
