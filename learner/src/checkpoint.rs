@@ -405,9 +405,10 @@ pub fn prune(folder: &Path, keep_last: usize) -> std::io::Result<()> {
         let name = entry.file_name().to_string_lossy().into_owned();
         let temporary = name.starts_with(".iteration-") && name.contains(".tmp.");
         // An orphan older than the newest record: its save was cut off.
-        let orphan = name.strip_prefix("iteration-").and_then(|r| r.strip_suffix(".safetensors")).is_some_and(|n| {
-            !complete.contains(&name) && n.parse::<u64>().is_ok_and(|n| n < newest)
-        });
+        let orphan = name
+            .strip_prefix("iteration-")
+            .and_then(|r| r.strip_suffix(".safetensors"))
+            .is_some_and(|n| !complete.contains(&name) && n.parse::<u64>().is_ok_and(|n| n < newest));
         if temporary || orphan {
             std::fs::remove_file(entry.path())?;
         }

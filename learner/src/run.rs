@@ -203,11 +203,11 @@ fn iterate_until_done(
         let m = history.last().expect("just pushed");
         let flow = after_iteration(learner, m, source)?;
         let last = learner.iteration == config.ppo.total_iterations || flow.is_break();
-        if last || learner.iteration % run.checkpoint_every_iterations == 0 {
+        if last || learner.iteration.is_multiple_of(run.checkpoint_every_iterations) {
             save_checkpoint(learner, dir, m.charts.episode_return_mean)?;
             *saved = learner.iteration;
         }
-        if last || learner.iteration % run.plot_every_iterations == 0 {
+        if last || learner.iteration.is_multiple_of(run.plot_every_iterations) {
             plots::draw_all(history, &dir.plots())?;
         }
         if flow.is_break() {

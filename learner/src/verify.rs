@@ -140,11 +140,7 @@ fn check_metrics(path: &Path, history: &[IterationMetrics]) -> Result<(), Verify
 }
 
 /// (batches, distinct ports, distinct actor ids).
-fn check_batches(
-    path: &Path,
-    history: &[IterationMetrics],
-    config: &Config,
-) -> Result<(u64, u64, u64), VerifyError> {
+fn check_batches(path: &Path, history: &[IterationMetrics], config: &Config) -> Result<(u64, u64, u64), VerifyError> {
     let records: Vec<BatchesRecord> = metrics::read_lines(path)?;
     if records.len() != history.len() {
         return Err(inconsistent(
@@ -163,7 +159,8 @@ fn check_batches(
         }
         let mut samples = 0u64;
         for b in &r.batches {
-            let at = format!("iteration {}: batch {} of actor {} (port {})", r.iteration, b.sequence, b.actor_id, b.port);
+            let at =
+                format!("iteration {}: batch {} of actor {} (port {})", r.iteration, b.sequence, b.actor_id, b.port);
             if b.transitions != whole {
                 return Err(inconsistent(path, format!("{at} has {} transitions, not {whole}", b.transitions)));
             }
@@ -186,7 +183,10 @@ fn check_batches(
         if samples != m.samples {
             return Err(inconsistent(
                 path,
-                format!("iteration {}: the batches hold {samples} transitions, metrics.jsonl says {}", r.iteration, m.samples),
+                format!(
+                    "iteration {}: the batches hold {samples} transitions, metrics.jsonl says {}",
+                    r.iteration, m.samples
+                ),
             ));
         }
         total += r.batches.len() as u64;

@@ -149,11 +149,8 @@ fn verify_finds_gaps_repeats_reused_and_partial_batches() {
     expect_error("too old", &|r| r[3].batches[0].policy_version -= 1, "lag at most 0");
     expect_error("partial", &|r| r[2].batches[0].transitions -= 1, "transitions");
     expect_error("missing", &|r| drop(r.pop()), "5 records for 6 iterations");
-    std::fs::write(
-        run.batches(),
-        records.iter().map(|r| serde_json::to_string(r).unwrap() + "\n").collect::<String>(),
-    )
-    .unwrap();
+    std::fs::write(run.batches(), records.iter().map(|r| serde_json::to_string(r).unwrap() + "\n").collect::<String>())
+        .unwrap();
 
     // A repeated iteration in metrics.jsonl.
     let text = std::fs::read_to_string(run.metrics()).unwrap();

@@ -6,6 +6,5 @@
 /// `/tmp/iceoryx2`. Returns the previous mask.
 pub fn restrict_new_files_to_owner() -> u32 {
     // SAFETY: umask only swaps the process's file-creation mask; it cannot fail.
-    let previous = unsafe { libc::umask(0o077) };
-    u32::from(previous)
+    unsafe { libc::umask(0o077) }
 }

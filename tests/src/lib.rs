@@ -419,7 +419,13 @@ pub fn start_learner(
 }
 
 /// `actor run` as actor `id` of run `run`; output in `log_dir/<name>.{out,err}`.
-pub fn start_actor(name: &str, log_dir: &std::path::Path, config: &std::path::Path, run: &str, id: u32) -> LoggedProcess {
+pub fn start_actor(
+    name: &str,
+    log_dir: &std::path::Path,
+    config: &std::path::Path,
+    run: &str,
+    id: u32,
+) -> LoggedProcess {
     LoggedProcess::spawn(
         name,
         log_dir,

@@ -28,7 +28,8 @@ fn a_bad_config_or_command_line_exits_2_naming_the_key() {
         std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
         path.to_str().unwrap().to_owned()
     };
-    let unknown = variant("unknown.toml", "learner_gone_timeout_s =", "learner_gone_timeout = 1.0\nlearner_gone_timeout_s =");
+    let unknown =
+        variant("unknown.toml", "learner_gone_timeout_s =", "learner_gone_timeout = 1.0\nlearner_gone_timeout_s =");
     let range = variant("range.toml", "learner_gone_timeout_s = 30.0", "learner_gone_timeout_s = -1.0");
     let kind = variant("type.toml", "collect_retry_s = 10.0", "collect_retry_s = \"soon\"");
     let preset = variant("preset.toml", "preset = \"full\"", "preset = \"everything\"");
@@ -36,18 +37,42 @@ fn a_bad_config_or_command_line_exits_2_naming_the_key() {
     let run_dir = run_dir.to_str().unwrap();
     let run = unique_run_id("bad-input");
     let cases: Vec<(&str, Vec<&str>, &str)> = vec![
-        ("learner", vec!["train", "--config", &unknown, "--run-dir", run_dir, "--run-id", &run], "learner_gone_timeout"),
-        ("learner", vec!["train", "--config", &range, "--run-dir", run_dir, "--run-id", &run], "training.learner_gone_timeout_s"),
-        ("learner", vec!["train", "--config", &kind, "--run-dir", run_dir, "--run-id", &run], "training.collect_retry_s"),
+        (
+            "learner",
+            vec!["train", "--config", &unknown, "--run-dir", run_dir, "--run-id", &run],
+            "learner_gone_timeout",
+        ),
+        (
+            "learner",
+            vec!["train", "--config", &range, "--run-dir", run_dir, "--run-id", &run],
+            "training.learner_gone_timeout_s",
+        ),
+        (
+            "learner",
+            vec!["train", "--config", &kind, "--run-dir", run_dir, "--run-id", &run],
+            "training.collect_retry_s",
+        ),
         ("learner", vec!["train", "--config", &preset, "--run-dir", run_dir, "--run-id", &run], "observation.preset"),
         ("learner", vec!["train", "--config", "missing.toml", "--run-dir", run_dir, "--run-id", &run], "missing.toml"),
         ("learner", vec!["train", "--config", good, "--run-dir", run_dir], "--run-id"),
         ("learner", vec!["train", "--config", good, "--run-dir", run_dir, "--run-id", "no spaces"], "no spaces"),
-        ("learner", vec!["train", "--config", good, "--run-dir", run_dir, "--run-id", &run, "--iterations", "0"], "--iterations"),
-        ("learner", vec!["train", "--config", good, "--run-dir", run_dir, "--resume", "--resume-if-present"], "--resume"),
+        (
+            "learner",
+            vec!["train", "--config", good, "--run-dir", run_dir, "--run-id", &run, "--iterations", "0"],
+            "--iterations",
+        ),
+        (
+            "learner",
+            vec!["train", "--config", good, "--run-dir", run_dir, "--resume", "--resume-if-present"],
+            "--resume",
+        ),
         ("learner", vec!["train", "--config", good, "--run-dir", run_dir, "--actors", "2"], "--actors"),
         ("learner", vec!["verify-run", "--config", &unknown, "--run-dir", run_dir], "learner_gone_timeout"),
-        ("actor", vec!["run", "--config", &range, "--run-id", &run, "--actor-id", "0"], "training.learner_gone_timeout_s"),
+        (
+            "actor",
+            vec!["run", "--config", &range, "--run-id", &run, "--actor-id", "0"],
+            "training.learner_gone_timeout_s",
+        ),
         ("actor", vec!["run", "--config", &preset, "--run-id", &run, "--actor-id", "0"], "observation.preset"),
         ("actor", vec!["run", "--config", good, "--run-id", "a/b", "--actor-id", "0"], "a/b"),
         ("actor", vec!["run", "--config", good, "--run-id", &run, "--actor-id", "999"], "transport.max_actors"),

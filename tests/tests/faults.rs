@@ -33,10 +33,8 @@ fn recorded_iterations(run_dir: &Path) -> u64 {
 /// The iteration the learner resumed from, from its log.
 fn resumed_from(learner: &LoggedProcess) -> u64 {
     let stderr = learner.stderr();
-    let line = stderr
-        .lines()
-        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
-        .find(|v| v["message"] == "resuming");
+    let line =
+        stderr.lines().filter_map(|l| serde_json::from_str::<Value>(l).ok()).find(|v| v["message"] == "resuming");
     let line = line.unwrap_or_else(|| panic!("the learner logged no \"resuming\" line:\n{stderr}"));
     line["iteration"].as_u64().expect("the resuming line names the iteration")
 }
@@ -84,7 +82,9 @@ fn after_kill_9_of_the_learner_the_actors_wait_without_spinning_and_rejoin_the_r
     assert_eq!(resumed.wait(LIMIT), Some(0), "{}", resumed.stderr());
     let from = resumed_from(&resumed);
     let lost = recorded - from;
-    eprintln!("learner_restart_lost_iterations {lost} (recorded {recorded}, resumed from {from}, checkpoint every {every})");
+    eprintln!(
+        "learner_restart_lost_iterations {lost} (recorded {recorded}, resumed from {from}, checkpoint every {every})"
+    );
     assert!(lost <= every, "resuming lost {lost} iterations; at most one checkpoint interval ({every}) may be lost");
     for (i, a) in actors.iter_mut().enumerate() {
         assert_stopped(a, &format!("actor {i}"));
@@ -149,8 +149,7 @@ fn an_actor_ends_cleanly_on_sigterm() {
 #[test]
 fn stale_shared_memory_of_a_run_whose_every_process_was_killed_does_not_block_it_again() {
     let dir = tempfile::tempdir().unwrap();
-    let config =
-        tiny_training_config(dir.path(), &[("total_iterations", "10"), ("checkpoint_every_iterations", "2")]);
+    let config = tiny_training_config(dir.path(), &[("total_iterations", "10"), ("checkpoint_every_iterations", "2")]);
     let run = unique_run_id("stale");
     let run_dir = dir.path().join("run");
     let mut learner = start_learner("learner-1", dir.path(), &config, &run, &run_dir, &[]);

@@ -68,11 +68,10 @@ pub fn open_node(transport: &TransportConfig, run: &RunId, name: &str) -> Result
     let config = iceoryx2_config(transport, run);
     let node_name =
         NodeName::new(name).map_err(|_| NodeOpenError::Name { name: name.to_owned(), run: run.to_string() })?;
-    let node = NodeBuilder::new()
-        .name(&node_name)
-        .config(&config)
-        .create::<ipc::Service>()
-        .map_err(|cause| NodeOpenError::Create { run: run.to_string(), prefix: run_prefix(transport, run), cause })?;
+    let node =
+        NodeBuilder::new().name(&node_name).config(&config).create::<ipc::Service>().map_err(|cause| {
+            NodeOpenError::Create { run: run.to_string(), prefix: run_prefix(transport, run), cause }
+        })?;
     restrict_directories(&config);
     Ok(node)
 }
