@@ -27,6 +27,9 @@
 set -euo pipefail
 umask 077
 repo="$(cd "$(dirname "$0")/.." && pwd)"
+grasp_script=chaos.sh
+# shellcheck source=deploy/lib.sh
+source "$repo/deploy/lib.sh"
 
 short=0
 actors=2
@@ -49,10 +52,9 @@ while [ $# -gt 0 ]; do
     *) echo "chaos.sh: unknown argument '$1'" >&2; usage ;;
   esac
 done
-case "$actors" in ''|*[!0-9]*|0) echo "chaos.sh: --actors must be a positive integer, got '$actors'" >&2; exit 2 ;; esac
+grasp_positive_int --actors "$actors"
 case "$seed" in ''|*[!0-9]*) echo "chaos.sh: --seed must be a non-negative integer, got '$seed'" >&2; exit 2 ;; esac
-[ -f "$config" ] || { echo "chaos.sh: $config: no such config file" >&2; exit 2; }
-config="$(cd "$(dirname "$config")" && pwd)/$(basename "$config")"
+config="$(grasp_config_path "$config")"
 if [ "$short" = 0 ] && [ -z "$iterations" ]; then iterations=60; fi
 if [ -z "$run_dir" ]; then run_dir="$repo/runs/chaos-$(date -u +%Y%m%d-%H%M%S)"; fi
 mkdir -p "$run_dir/logs"
@@ -60,19 +62,10 @@ run_dir="$(cd "$run_dir" && pwd)"
 logs="$run_dir/logs"
 RANDOM=$seed
 
-if [ -z "$bin" ]; then
-  # shellcheck source=deploy/env.sh
-  source "$repo/deploy/env.sh"
-  bin="${CARGO_TARGET_DIR:-$repo/target}/release"
-  if [ -z "${GRASP_SKIP_BUILD:-}" ]; then
-    echo "chaos.sh: building the release binaries" >&2
-    (cd "$repo" && cargo build --release --locked --bins >&2)
-  fi
-fi
-[ -x "$bin/learner" ] && [ -x "$bin/actor" ] || { echo "chaos.sh: no learner/actor binaries in $bin" >&2; exit 2; }
+bin="$(grasp_bin_dir "$repo" "$bin")"
 
 value_of() { sed -n "s/^$1 *= *\\([^ #]*\\).*/\\1/p" "$config" | head -1; }
-prefix="$(value_of iceoryx2_prefix | tr -d '"')"
+prefix="$(grasp_iceoryx2_prefix "$config")"
 checkpoint_every="$(value_of checkpoint_every_iterations)"
 run_id="chaos-$(date -u +%H%M%S)-$$"
 if [ "$short" = 1 ]; then min_pause=10; max_pause=30; else min_pause=40; max_pause=120; fi  # tenths of a second
@@ -86,8 +79,7 @@ cleanup() {
   trap - INT TERM EXIT
   local pid
   for pid in "${actor_pid[@]}" $learner_pid; do kill -KILL "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; done
-  rm -f /dev/shm/"${prefix}${run_id}"_* 2>/dev/null || true
-  rm -rf /tmp/iceoryx2/*"${prefix}${run_id}"_* 2>/dev/null || true
+  grasp_remove_run_files "$prefix" "$run_id"
 }
 trap 'echo "chaos.sh: interrupted" >&2; cleanup; exit 130' INT TERM
 trap cleanup EXIT
@@ -175,7 +167,7 @@ rejoin_count=$(printf '%s\n' "$rejoins" | grep -c . || true)
 rejoin_ms_max=$(printf '%s\n' "$rejoins" | awk 'NF { if ($1 > m) m = $1 } END { printf "%.1f", m + 0 }')
 rejoin_ms_mean=$(printf '%s\n' "$rejoins" | awk 'NF { s += $1; n++ } END { printf "%.1f", n ? s / n : 0 }')
 resumed_rejoined=$(grep -l "a restarted learner's weights arrived" "$logs"/actor-*.log 2>/dev/null | wc -l)
-shm_left=$( (ls /dev/shm 2>/dev/null || true) | grep -c "^${prefix}${run_id}_" || true)
+shm_left=$(grasp_shm_count "$prefix" "$run_id")
 
 echo "actor_kills $actor_kills"
 echo "learner_kills $learner_kills"

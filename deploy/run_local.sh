@@ -12,7 +12,11 @@
 #
 # Defaults: --config assets/config/fast.toml, --run-dir runs/<time>.
 set -euo pipefail
+umask 077
 repo="$(cd "$(dirname "$0")/.." && pwd)"
+grasp_script=run_local.sh
+# shellcheck source=deploy/lib.sh
+source "$repo/deploy/lib.sh"
 
 actors=2
 config="$repo/assets/config/fast.toml"
@@ -31,24 +35,17 @@ while [ $# -gt 0 ]; do
     *) echo "run_local.sh: unknown argument '$1'" >&2; usage ;;
   esac
 done
-case "$actors" in ''|*[!0-9]*|0) echo "run_local.sh: --actors must be a positive integer, got '$actors'" >&2; exit 2 ;; esac
-[ -f "$config" ] || { echo "run_local.sh: $config: no such config file" >&2; exit 2; }
-config="$(cd "$(dirname "$config")" && pwd)/$(basename "$config")"
+grasp_positive_int --actors "$actors"
+config="$(grasp_config_path "$config")"
 if [ -z "$run_dir" ]; then run_dir="$repo/runs/$(date -u +%Y%m%d-%H%M%S)"; fi
 mkdir -p "$run_dir/logs"
 run_dir="$(cd "$run_dir" && pwd)"
 
-# shellcheck source=deploy/env.sh
-source "$repo/deploy/env.sh"
-bin="${CARGO_TARGET_DIR:-$repo/target}/release"
-if [ -z "${GRASP_SKIP_BUILD:-}" ]; then
-  echo "run_local.sh: building the release binaries (first use takes minutes)" >&2
-  (cd "$repo" && cargo build --release --locked --bins >&2)
-fi
+bin="$(grasp_bin_dir "$repo")"
 
 # A fresh run id: the learner and the actors share it; it is the iceoryx2 prefix's tail.
 run_id="local-$(date -u +%H%M%S)-$$"
-prefix="$(sed -n 's/^iceoryx2_prefix *= *"\(.*\)"/\1/p' "$config" | head -1)"
+prefix="$(grasp_iceoryx2_prefix "$config")"
 learner_args=(train --config "$config" --run-dir "$run_dir" --run-id "$run_id" --progress text)
 [ -n "$iterations" ] && learner_args+=(--iterations "$iterations")
 [ "$resume" = 1 ] && learner_args+=(--resume)
@@ -68,8 +65,7 @@ cleanup() {
   done
   for pid in "${all[@]}"; do kill -KILL "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; done
   # Every process ended cleanly or was killed: remove whatever of this run is left.
-  rm -f /dev/shm/"${prefix}${run_id}"_* 2>/dev/null || true
-  rm -rf /tmp/iceoryx2/*"${prefix}${run_id}"_* 2>/dev/null || true
+  grasp_remove_run_files "$prefix" "$run_id"
 }
 interrupted() { echo >&2; echo "run_local.sh: interrupted; stopping every process" >&2; cleanup; exit 130; }
 trap interrupted INT TERM

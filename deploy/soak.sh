@@ -18,6 +18,9 @@
 set -euo pipefail
 umask 077
 repo="$(cd "$(dirname "$0")/.." && pwd)"
+grasp_script=soak.sh
+# shellcheck source=deploy/lib.sh
+source "$repo/deploy/lib.sh"
 
 minutes=10
 actors=4
@@ -38,35 +41,24 @@ while [ $# -gt 0 ]; do
     *) echo "soak.sh: unknown argument '$1'" >&2; usage ;;
   esac
 done
-case "$actors" in ''|*[!0-9]*|0) echo "soak.sh: --actors must be a positive integer, got '$actors'" >&2; exit 2 ;; esac
+grasp_positive_int --actors "$actors"
 case "$minutes" in ''|*[!0-9.]*) echo "soak.sh: --minutes must be a number, got '$minutes'" >&2; exit 2 ;; esac
 case "$interval" in ''|*[!0-9.]*) echo "soak.sh: --interval must be a number of seconds, got '$interval'" >&2; exit 2 ;; esac
-[ -f "$config" ] || { echo "soak.sh: $config: no such config file" >&2; exit 2; }
-config="$(cd "$(dirname "$config")" && pwd)/$(basename "$config")"
+config="$(grasp_config_path "$config")"
 if [ -z "$run_dir" ]; then run_dir="$repo/runs/soak-$(date -u +%Y%m%d-%H%M%S)"; fi
 mkdir -p "$run_dir/logs"
 run_dir="$(cd "$run_dir" && pwd)"
 logs="$run_dir/logs"
-if [ -z "$bin" ]; then
-  # shellcheck source=deploy/env.sh
-  source "$repo/deploy/env.sh"
-  bin="${CARGO_TARGET_DIR:-$repo/target}/release"
-  if [ -z "${GRASP_SKIP_BUILD:-}" ]; then
-    echo "soak.sh: building the release binaries" >&2
-    (cd "$repo" && cargo build --release --locked --bins >&2)
-  fi
-fi
-[ -x "$bin/learner" ] && [ -x "$bin/actor" ] || { echo "soak.sh: no learner/actor binaries in $bin" >&2; exit 2; }
+bin="$(grasp_bin_dir "$repo" "$bin")"
 
-prefix="$(sed -n 's/^iceoryx2_prefix *= *"\(.*\)"/\1/p' "$config" | head -1)"
+prefix="$(grasp_iceoryx2_prefix "$config")"
 run_id="soak-$(date -u +%H%M%S)-$$"
 declare -a pids names
 cleanup() {
   trap - INT TERM EXIT
   local pid
   for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; done
-  rm -f /dev/shm/"${prefix}${run_id}"_* 2>/dev/null || true
-  rm -rf /tmp/iceoryx2/*"${prefix}${run_id}"_* 2>/dev/null || true
+  grasp_remove_run_files "$prefix" "$run_id"
 }
 trap 'echo "soak.sh: interrupted" >&2; cleanup; exit 130' INT TERM
 trap cleanup EXIT
@@ -81,7 +73,7 @@ for ((i = 0; i < actors; i++)); do
   pids+=($!) names+=("actor-$i")
 done
 
-shm_count() { (ls /dev/shm 2>/dev/null || true) | grep -c "^${prefix}${run_id}_" || true; }
+shm_count() { grasp_shm_count "$prefix" "$run_id"; }
 iox_count() { (find /tmp/iceoryx2 -name "*${prefix}${run_id}_*" 2>/dev/null || true) | wc -l; }
 rss_kb() { awk '$1 == "VmRSS:" { print $2 }' "/proc/$1/status" 2>/dev/null || echo 0; }
 fd_count() { (ls "/proc/$1/fd" 2>/dev/null || true) | wc -l; }

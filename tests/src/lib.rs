@@ -205,27 +205,39 @@ impl JsonPeer {
     /// Waits for the exit (watchdog: killed and panics after `limit`);
     /// returns the exit code (`None` if killed by a signal).
     pub fn wait(&mut self, limit: Duration) -> Option<i32> {
-        let start = Instant::now();
-        loop {
-            if let Some(status) = self.child.try_wait().expect("the child can be waited on") {
-                return status.code();
-            }
-            if start.elapsed() > limit {
-                let _ = self.child.kill();
-                let _ = self.child.wait();
-                panic!("watchdog: {} ran longer than {limit:?}\nstderr:\n{}", self.name, self.stderr());
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        let stderr = self.stderr.clone();
+        wait_or_kill(&mut self.child, &self.name, limit, &|| stderr.lock().expect("stderr lock").clone())
     }
 }
 
 impl Drop for JsonPeer {
     fn drop(&mut self) {
-        if let Ok(None) = self.child.try_wait() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
+        kill_if_running(&mut self.child);
+    }
+}
+
+/// Waits for `child`'s exit; kills it and panics (with `stderr()`) once it
+/// outlives `limit`. Returns the exit code (`None` if ended by a signal).
+fn wait_or_kill(child: &mut Child, name: &str, limit: Duration, stderr: &dyn Fn() -> String) -> Option<i32> {
+    let start = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().expect("the child can be waited on") {
+            return status.code();
         }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("watchdog: {name} ran longer than {limit:?}\nstderr:\n{}", stderr());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Kills and reaps `child` if it still runs.
+fn kill_if_running(child: &mut Child) {
+    if let Ok(None) = child.try_wait() {
+        let _ = child.kill();
+        let _ = child.wait();
     }
 }
 
@@ -333,18 +345,8 @@ impl LoggedProcess {
     /// Waits for the exit (watchdog: killed and panics after `limit`);
     /// returns the exit code (`None` if ended by a signal).
     pub fn wait(&mut self, limit: Duration) -> Option<i32> {
-        let start = Instant::now();
-        loop {
-            if let Some(status) = self.child.try_wait().expect("the child can be waited on") {
-                return status.code();
-            }
-            if start.elapsed() > limit {
-                let _ = self.child.kill();
-                let _ = self.child.wait();
-                panic!("watchdog: {} ran longer than {limit:?}\nstderr:\n{}", self.name, self.stderr());
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        let path = self.stderr.clone();
+        wait_or_kill(&mut self.child, &self.name, limit, &|| std::fs::read_to_string(&path).unwrap_or_default())
     }
 
     /// Polls `done` on this process's stdout until it holds (watchdog:
@@ -364,10 +366,7 @@ impl LoggedProcess {
 
 impl Drop for LoggedProcess {
     fn drop(&mut self) {
-        if let Ok(None) = self.child.try_wait() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
+        kill_if_running(&mut self.child);
     }
 }
 
