@@ -125,8 +125,7 @@ while kill -0 "$learner_pid" 2>/dev/null; do
     for ((i = 0; i < actors; i++)); do
       kill -0 "${actor_pid[$i]}" 2>/dev/null || survived=no
       used=$(( $(cpu_ticks "${actor_pid[$i]}") - ticks[i] ))  # ticks of 1/100 s over 2 s
-      pct=$(( used / 2 ))
-      [ "$pct" -gt "$waiting_cpu_max" ] && waiting_cpu_max=$pct
+      waiting_cpu_max=$(awk -v u="$used" -v m="$waiting_cpu_max" 'BEGIN { p = u / 2; printf "%.1f", (p > m ? p : m) }')
     done
     start_learner --resume
     for ((t = 0; t < 600; t++)); do grep -q '"message":"resuming"' "$logs/learner.log" && break; sleep 0.1; done
@@ -183,7 +182,9 @@ echo "shm_files_left $shm_left"
 
 [ "$status" = 0 ] || fail "the learner exited with status $status (see $logs/learner.log)"
 [ "$actors_stopped" = yes ] || fail "not every actor was stopped by the learner (see $logs/actor-*.log)"
-verify=$("$bin/learner" verify-run --config "$config" --run-dir "$run_dir" 2>&1) || fail "verify-run: $verify"
+verify_args=(verify-run --config "$config" --run-dir "$run_dir")
+[ -n "$iterations" ] && verify_args+=(--iterations "$iterations")
+verify=$("$bin/learner" "${verify_args[@]}" 2>&1) || fail "verify-run: $verify"
 printf '%s\n' "$verify"
 stop_reason=$(sed -n 's/.*"stop_reason": *"\([a-z_]*\)".*/\1/p' "$run_dir/summary.json")
 echo "stop_reason $stop_reason"

@@ -102,6 +102,9 @@ enum Command {
         /// The run directory.
         #[arg(long)]
         run_dir: PathBuf,
+        /// The `--iterations` the run was trained with, if any (checkpoints record the config with it).
+        #[arg(long)]
+        iterations: Option<u64>,
     },
     /// Prints the PPO speed lines (ppo_iteration_ms, ppo_samples_per_s) as JSON.
     Bench {
@@ -145,10 +148,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let resume = resume
                 || (resume_if_present && run_dir.join("checkpoints").read_dir().is_ok_and(|mut d| d.next().is_some()));
             let mut config = Config::load(&config_path)?;
-            if let Some(n) = iterations {
-                anyhow::ensure!(n >= 1, "--iterations must be at least 1");
-                config.ppo.total_iterations = n;
-            }
+            config.ppo.total_iterations = iterations_override(iterations, config.ppo.total_iterations)?;
             if source == Source::Ipc {
                 let run_id = run_id.context("--source ipc needs --run-id ID (the id its actors were given)")?;
                 let run = RunId::new(&run_id)?;
@@ -175,8 +175,9 @@ fn execute(command: Command) -> anyhow::Result<()> {
             tracing::info!(iterations = summary.learner.iteration, run_dir = %run_dir.display(), "done");
             Ok(())
         }
-        Command::VerifyRun { config, run_dir } => {
-            let config = Config::load(&config)?;
+        Command::VerifyRun { config, run_dir, iterations } => {
+            let mut config = Config::load(&config)?;
+            config.ppo.total_iterations = iterations_override(iterations, config.ppo.total_iterations)?;
             let check = grasp_learner::verify::verify_run(&run_dir, &config)
                 .map_err(|e| Inconsistent(format!("{}: {e}", run_dir.display())))?;
             let value = serde_json::to_value(&check)?;
@@ -267,6 +268,17 @@ fn train_ipc(
         return Err(Interrupted.into());
     }
     Ok(())
+}
+
+/// `--iterations N` (at least 1) in place of `ppo.total_iterations`.
+fn iterations_override(iterations: Option<u64>, configured: u64) -> anyhow::Result<u64> {
+    match iterations {
+        Some(n) => {
+            anyhow::ensure!(n >= 1, "--iterations must be at least 1");
+            Ok(n)
+        }
+        None => Ok(configured),
+    }
 }
 
 /// The error and its causes on one line, each cause once (library errors
