@@ -209,6 +209,7 @@ impl Actor {
     fn main_loop(&mut self) -> Result<ActorReport, ActorRunError> {
         let gone_after = Duration::from_secs_f64(self.config.training.learner_gone_timeout_s);
         let mut learner_last_seen = Instant::now();
+        let mut learner_was_connected = false;
         tracing::info!(actor_id = self.id, "waiting for the learner's weights");
         loop {
             if self.port.termination_requested() {
@@ -235,6 +236,18 @@ impl Actor {
             // (its subscriber is cleaned), not after the whole quota.
             self.port.maintain();
             let learner = self.port.learner_connected();
+            if learner != learner_was_connected {
+                if learner {
+                    tracing::info!(actor_id = self.id, "a learner is connected");
+                } else {
+                    tracing::warn!(
+                        actor_id = self.id,
+                        timeout_s = gone_after.as_secs_f64(),
+                        "the learner is gone; waiting for one (no collecting meanwhile)"
+                    );
+                }
+                learner_was_connected = learner;
+            }
             if learner {
                 learner_last_seen = Instant::now();
             } else if learner_last_seen.elapsed() > gone_after {

@@ -169,3 +169,44 @@ fn stale_shared_memory_of_a_run_whose_every_process_was_killed_does_not_block_it
     assert_eq!(verify_run(&config, &run_dir)["iterations"], "10");
     assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
 }
+
+/// Regression: an actor with an endless quota (the asynchronous lag policy)
+/// never ran the dead-node cleanup while collecting, so a `kill -9`ed
+/// learner's subscriber stayed "connected": the actor went on filling the
+/// dead learner's queue and then sat in the publish, waiting for room,
+/// for `transport.batch_send_timeout_ms` (here 10 minutes) per batch. Now
+/// it notices within `cleanup_interval_ms`, stops collecting and waits.
+#[test]
+fn regression_an_asynchronous_actor_stops_collecting_when_the_learner_is_killed() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = tiny_training_config(
+        dir.path(),
+        &[
+            ("total_iterations", "1000"),
+            // transport.max_policy_lag, then training.max_policy_lag (the lag policy).
+            ("max_policy_lag", "2"),
+            ("max_policy_lag", "1"),
+            ("cleanup_interval_ms", "100"),
+            ("batch_send_timeout_ms", "600000"),
+        ],
+    );
+    let run = unique_run_id("async-kill");
+    let run_dir = dir.path().join("run");
+    let mut learner = start_learner("learner", dir.path(), &config, &run, &run_dir, &[]);
+    let mut actor = start_actor("actor-0", dir.path(), &config, &run, 0);
+    learner.wait_for_stdout(LIMIT, "iteration 3", |out| iterations_done(out) >= 3);
+    learner.kill9();
+    let start = std::time::Instant::now();
+    while !actor.stderr().contains("the learner is gone") {
+        assert!(actor.alive(), "the actor waits for a new learner: {}", actor.stderr());
+        assert!(start.elapsed() < Duration::from_secs(60), "watchdog: the actor never noticed the dead learner");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let before = cpu_seconds(actor.pid());
+    std::thread::sleep(Duration::from_secs(2));
+    let share = (cpu_seconds(actor.pid()) - before) / 2.0;
+    eprintln!("waiting_actor_cpu_fraction async {share:.4}");
+    assert!(share < 0.5, "the actor used {share:.2} of a core after the learner died: it still collects");
+    actor.terminate();
+    assert_eq!(actor.wait(LIMIT), Some(0), "{}", actor.stderr());
+}
