@@ -7,7 +7,7 @@
 //! has its own folder and run id; watchdogs, no timing assertions. The
 //! measured numbers (CPU of waiting actors, iterations lost) are printed.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use grasp_tests::{
@@ -39,6 +39,30 @@ fn resumed_from(learner: &LoggedProcess) -> u64 {
     line["iteration"].as_u64().expect("the resuming line names the iteration")
 }
 
+/// A learner and its actors of a new run, with logs in the test's folder.
+struct Run {
+    id: String,
+    dir: PathBuf,
+    learner: LoggedProcess,
+    actors: Vec<LoggedProcess>,
+}
+
+/// Starts run `name` (a learner, `actors` actors) in `dir` and returns once
+/// the learner has done `iterations` iterations.
+fn start_run(dir: &Path, config: &Path, name: &str, actors: u32, iterations: u64) -> Run {
+    let id = unique_run_id(name);
+    let run_dir = dir.join("run");
+    let mut learner = start_learner("learner-1", dir, config, &id, &run_dir, &[]);
+    let actors = (0..actors).map(|i| start_actor(&format!("actor-{i}"), dir, config, &id, i)).collect();
+    learner.wait_for_stdout(LIMIT, &format!("iteration {iterations}"), |out| iterations_done(out) >= iterations);
+    Run { id, dir: run_dir, learner, actors }
+}
+
+fn assert_no_shared_memory(run: &str) {
+    let left = run_shm_files(run);
+    assert!(left.is_empty(), "shared memory of run {run} left behind: {left:?}");
+}
+
 fn assert_stopped(actor: &mut LoggedProcess, name: &str) {
     assert_eq!(actor.wait(LIMIT), Some(0), "{name}: {}", actor.stderr());
     assert_eq!(report(actor)["end"], "stopped", "{name}: {}", actor.stdout());
@@ -58,11 +82,7 @@ fn after_kill_9_of_the_learner_the_actors_wait_without_spinning_and_rejoin_the_r
             ("learner_gone_timeout_s", "120.0"),
         ],
     );
-    let run = unique_run_id("learner-kill");
-    let run_dir = dir.path().join("run");
-    let mut learner = start_learner("learner-1", dir.path(), &config, &run, &run_dir, &[]);
-    let mut actors = [0, 1].map(|i| start_actor(&format!("actor-{i}"), dir.path(), &config, &run, i));
-    learner.wait_for_stdout(LIMIT, "iteration 5", |out| iterations_done(out) >= 5);
+    let Run { id: run, dir: run_dir, mut learner, mut actors } = start_run(dir.path(), &config, "learner-kill", 2, 5);
     learner.kill9();
     let recorded = recorded_iterations(&run_dir);
 
@@ -93,7 +113,7 @@ fn after_kill_9_of_the_learner_the_actors_wait_without_spinning_and_rejoin_the_r
     let check = verify_run(&config, &run_dir);
     assert_eq!(check["iterations"], "16", "{check:?}");
     assert_eq!(check["finished"], "true", "{check:?}");
-    assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
+    assert_no_shared_memory(&run);
 }
 
 #[test]
@@ -104,11 +124,8 @@ fn sigterm_to_the_learner_writes_a_final_checkpoint_stops_the_actors_and_leaves_
         dir.path(),
         &[("total_iterations", "12"), ("checkpoint_every_iterations", "1000"), ("eval_every_iterations", "0")],
     );
-    let run = unique_run_id("learner-term");
-    let run_dir = dir.path().join("run");
-    let mut learner = start_learner("learner-1", dir.path(), &config, &run, &run_dir, &[]);
-    let mut actor = start_actor("actor-0", dir.path(), &config, &run, 0);
-    learner.wait_for_stdout(LIMIT, "iteration 3", |out| iterations_done(out) >= 3);
+    let Run { id: run, dir: run_dir, mut learner, mut actors } = start_run(dir.path(), &config, "learner-term", 1, 3);
+    let mut actor = actors.remove(0);
     learner.terminate();
     assert_eq!(learner.wait(LIMIT), Some(130), "SIGTERM: exit status 130\n{}", learner.stderr());
     let n = recorded_iterations(&run_dir);
@@ -117,7 +134,7 @@ fn sigterm_to_the_learner_writes_a_final_checkpoint_stops_the_actors_and_leaves_
     let summary: Value = serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["stop_reason"], "interrupted");
     assert_stopped(&mut actor, "actor 0");
-    assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
+    assert_no_shared_memory(&run);
 
     // The run continues from the final checkpoint, losing nothing.
     let mut resumed = start_learner("learner-2", dir.path(), &config, &run, &run_dir, &["--resume"]);
@@ -126,7 +143,7 @@ fn sigterm_to_the_learner_writes_a_final_checkpoint_stops_the_actors_and_leaves_
     assert_eq!(resumed_from(&resumed), n, "resumed from the final checkpoint");
     assert_stopped(&mut actor, "actor 0 (second)");
     assert_eq!(verify_run(&config, &run_dir)["iterations"], "12");
-    assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
+    assert_no_shared_memory(&run);
 }
 
 #[test]
@@ -143,19 +160,15 @@ fn an_actor_ends_cleanly_on_sigterm() {
     actor.terminate();
     assert_eq!(actor.wait(LIMIT), Some(0), "{}", actor.stderr());
     assert_eq!(report(&actor)["end"], "terminated");
-    assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
+    assert_no_shared_memory(&run);
 }
 
 #[test]
 fn stale_shared_memory_of_a_run_whose_every_process_was_killed_does_not_block_it_again() {
     let dir = tempfile::tempdir().unwrap();
     let config = tiny_training_config(dir.path(), &[("total_iterations", "10"), ("checkpoint_every_iterations", "2")]);
-    let run = unique_run_id("stale");
-    let run_dir = dir.path().join("run");
-    let mut learner = start_learner("learner-1", dir.path(), &config, &run, &run_dir, &[]);
-    let mut actor = start_actor("actor-0", dir.path(), &config, &run, 0);
-    learner.wait_for_stdout(LIMIT, "iteration 3", |out| iterations_done(out) >= 3);
-    actor.kill9();
+    let Run { id: run, dir: run_dir, mut learner, mut actors } = start_run(dir.path(), &config, "stale", 1, 3);
+    actors[0].kill9();
     learner.kill9();
     let stale = run_shm_files(&run);
     eprintln!("stale_shm_files {}", stale.len());
@@ -167,7 +180,7 @@ fn stale_shared_memory_of_a_run_whose_every_process_was_killed_does_not_block_it
     assert_eq!(learner.wait(LIMIT), Some(0), "{}", learner.stderr());
     assert_stopped(&mut actor, "actor 0");
     assert_eq!(verify_run(&config, &run_dir)["iterations"], "10");
-    assert!(run_shm_files(&run).is_empty(), "left behind: {:?}", run_shm_files(&run));
+    assert_no_shared_memory(&run);
 }
 
 /// Regression: an actor with an endless quota (the asynchronous lag policy)
@@ -190,11 +203,8 @@ fn regression_an_asynchronous_actor_stops_collecting_when_the_learner_is_killed(
             ("batch_send_timeout_ms", "600000"),
         ],
     );
-    let run = unique_run_id("async-kill");
-    let run_dir = dir.path().join("run");
-    let mut learner = start_learner("learner", dir.path(), &config, &run, &run_dir, &[]);
-    let mut actor = start_actor("actor-0", dir.path(), &config, &run, 0);
-    learner.wait_for_stdout(LIMIT, "iteration 3", |out| iterations_done(out) >= 3);
+    let Run { mut learner, mut actors, .. } = start_run(dir.path(), &config, "async-kill", 1, 3);
+    let mut actor = actors.remove(0);
     learner.kill9();
     let start = std::time::Instant::now();
     while !actor.stderr().contains("the learner is gone") {
