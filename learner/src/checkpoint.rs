@@ -141,6 +141,26 @@ pub enum CheckpointLoadError {
         /// The folder searched.
         folder: PathBuf,
     },
+    /// The newest checkpoint cannot be loaded; nothing was resumed.
+    #[error(
+        "the newest checkpoint cannot be used: {cause}; {}",
+        match good {
+            Some(good) => format!(
+                "the newest good checkpoint is {} (to resume from it, move {} and its .safetensors out of the folder)",
+                good.display(),
+                newest.display()
+            ),
+            None => "no older checkpoint loads either; start a new run directory".to_owned(),
+        }
+    )]
+    NewestUnusable {
+        /// The newest checkpoint's JSON record.
+        newest: PathBuf,
+        /// Why it cannot be loaded.
+        cause: Box<CheckpointLoadError>,
+        /// The newest checkpoint that loads, if any.
+        good: Option<PathBuf>,
+    },
 }
 
 /// `iteration-00000012`.
@@ -356,9 +376,43 @@ pub fn latest(folder: &Path) -> Result<PathBuf, CheckpointLoadError> {
     list(folder).pop().map(|(_, p, _)| p).ok_or_else(|| CheckpointLoadError::NoneFound { folder: folder.to_owned() })
 }
 
-/// Deletes all checkpoints but the newest `keep_last` and the best-scoring one.
+/// Loads the newest checkpoint in `folder` (what `--resume` continues
+/// from) and returns its JSON's path with the learner. A truncated, corrupt
+/// or foreign newest checkpoint is refused, never skipped silently: the
+/// error ([`CheckpointLoadError::NewestUnusable`]) names the newest one that
+/// does load, so a person decides whether to lose the iterations between.
+pub fn load_latest(folder: &Path, config: &Config) -> Result<(PathBuf, Learner), CheckpointLoadError> {
+    let mut all = list(folder);
+    let (_, newest, _) = all.pop().ok_or_else(|| CheckpointLoadError::NoneFound { folder: folder.to_owned() })?;
+    match load(&newest, config) {
+        Ok(learner) => Ok((newest, learner)),
+        Err(cause) => {
+            let good = all.into_iter().rev().map(|(_, p, _)| p).find(|p| load(p, config).is_ok());
+            Err(CheckpointLoadError::NewestUnusable { newest, cause: Box::new(cause), good })
+        }
+    }
+}
+
+/// Deletes all checkpoints but the newest `keep_last` and the best-scoring
+/// one, and what a learner killed while saving left behind (temporary
+/// files, a weights file whose record was never written).
 pub fn prune(folder: &Path, keep_last: usize) -> std::io::Result<()> {
     let all = list(folder);
+    let complete: std::collections::BTreeSet<String> =
+        all.iter().map(|(n, _, _)| format!("{}.safetensors", stem(*n))).collect();
+    let newest = all.last().map_or(0, |c| c.0);
+    for entry in std::fs::read_dir(folder)?.filter_map(Result::ok) {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let temporary = name.starts_with(".iteration-") && name.contains(".tmp.");
+        // An orphan older than the newest record: its save was cut off.
+        let orphan = name
+            .strip_prefix("iteration-")
+            .and_then(|r| r.strip_suffix(".safetensors"))
+            .is_some_and(|n| !complete.contains(&name) && n.parse::<u64>().is_ok_and(|n| n < newest));
+        if temporary || orphan {
+            std::fs::remove_file(entry.path())?;
+        }
+    }
     let best = all.iter().filter_map(|(n, _, s)| s.map(|s| (*n, s))).max_by(|a, b| a.1.total_cmp(&b.1)).map(|(n, _)| n);
     let cut = all.len().saturating_sub(keep_last);
     for (n, json, _) in &all[..cut] {

@@ -41,6 +41,11 @@ enum Progress {
     Json,
 }
 
+/// `verify-run` found the run directory inconsistent: exit status 1.
+#[derive(Debug, thiserror::Error)]
+#[error("verify-run: the run directory is inconsistent: {0}")]
+struct Inconsistent(String);
+
 /// Interrupted by SIGINT/SIGTERM: exit status 130.
 #[derive(Debug, thiserror::Error)]
 #[error("interrupted")]
@@ -89,6 +94,21 @@ enum Command {
         #[arg(long, default_value_t = 8)]
         demo_envs: usize,
     },
+    /// Checks that a distributed run directory holds together (no gap or
+    /// repeat of iterations, no batch used twice or in part, checkpoints
+    /// that load and agree with the metrics) and prints `key value` lines.
+    /// Exit status: 0 consistent, 1 not (the message says where), 2 bad input.
+    VerifyRun {
+        /// The config file the run was trained with.
+        #[arg(long)]
+        config: PathBuf,
+        /// The run directory.
+        #[arg(long)]
+        run_dir: PathBuf,
+        /// The `--iterations` the run was trained with, if any (checkpoints record the config with it).
+        #[arg(long)]
+        iterations: Option<u64>,
+    },
     /// Prints the PPO speed lines (ppo_iteration_ms, ppo_samples_per_s) as JSON.
     Bench {
         /// The config file; its `[ppo]` section gives the report workload.
@@ -98,11 +118,16 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    grasp_protocol::process::restrict_new_files_to_owner();
     let cli = Cli::parse();
     logging::init(cli.log.log_format);
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.downcast_ref::<Interrupted>().is_some() => ExitCode::from(130),
+        Err(e) if e.downcast_ref::<Inconsistent>().is_some() => {
+            eprintln!("learner: {}", one_line(&e));
+            ExitCode::from(1)
+        }
         Err(e) => {
             eprintln!("learner: error: {}", one_line(&e));
             ExitCode::from(2)
@@ -127,10 +152,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let resume = resume
                 || (resume_if_present && run_dir.join("checkpoints").read_dir().is_ok_and(|mut d| d.next().is_some()));
             let mut config = Config::load(&config_path)?;
-            if let Some(n) = iterations {
-                anyhow::ensure!(n >= 1, "--iterations must be at least 1");
-                config.ppo.total_iterations = n;
-            }
+            config.ppo.total_iterations = iterations_override(iterations, config.ppo.total_iterations)?;
             if let Some(seed) = seed {
                 config.ppo.seed = seed;
             }
@@ -158,6 +180,17 @@ fn execute(command: Command) -> anyhow::Result<()> {
             })
             .with_context(|| format!("training in {}", run_dir.display()))?;
             tracing::info!(iterations = summary.learner.iteration, run_dir = %run_dir.display(), "done");
+            Ok(())
+        }
+        Command::VerifyRun { config, run_dir, iterations } => {
+            let mut config = Config::load(&config)?;
+            config.ppo.total_iterations = iterations_override(iterations, config.ppo.total_iterations)?;
+            let check = grasp_learner::verify::verify_run(&run_dir, &config)
+                .map_err(|e| Inconsistent(format!("{}: {e}", run_dir.display())))?;
+            let value = serde_json::to_value(&check)?;
+            for (key, v) in value.as_object().expect("a struct serialises to an object") {
+                println!("{key} {v}");
+            }
             Ok(())
         }
         Command::Bench { config } => {
@@ -219,7 +252,10 @@ fn train_ipc(
         let _ = writeln!(out, "{line}");
         let _ = out.flush();
     })
-    .with_context(|| format!("training in {}", run_dir.display()))?;
+    .with_context(|| format!("training in {}", run_dir.display()));
+    // The port is closed: if the actors have ended too, nothing of the run stays in /dev/shm.
+    grasp_protocol::transport::cleanup::remove_run_leftovers(&config.transport, run);
+    let outcome = outcome?;
     let s = &outcome.summary;
     tracing::info!(
         stop_reason = ?s.stop_reason,
@@ -239,6 +275,17 @@ fn train_ipc(
         return Err(Interrupted.into());
     }
     Ok(())
+}
+
+/// `--iterations N` (at least 1) in place of `ppo.total_iterations`.
+fn iterations_override(iterations: Option<u64>, configured: u64) -> anyhow::Result<u64> {
+    match iterations {
+        Some(n) => {
+            anyhow::ensure!(n >= 1, "--iterations must be at least 1");
+            Ok(n)
+        }
+        None => Ok(configured),
+    }
 }
 
 /// The error and its causes on one line, each cause once (library errors
