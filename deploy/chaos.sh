@@ -6,17 +6,18 @@
 #   deploy/chaos.sh [--short] [--actors N] [--config FILE] [--run-dir DIR]
 #                   [--iterations N] [--seed S] [--bin DIR]
 #
-# Default: assets/config/fast.toml, 2 actors, 60 iterations, a kill every
-# 4-12 s. --short (what the tests run): a kill every 1-3 s, the config's
-# own iterations (pass a small config). --bin takes the learner and actor
+# Default: assets/config/fast.toml, 2 actors, the config's iterations, a kill
+# every 4-12 s, the learner's between iterations 12 and 30. --short (what the
+# tests run): a kill every 1-3 s, the learner's at 30-60 % of the config's own
+# iterations (pass a small config). --bin takes the learner and actor
 # binaries from DIR instead of building release ones.
 #
 # Checks (each printed as a `key value` line; the last line is
 # `chaos ok` or `chaos FAILED: why`, and the exit status 0 or 1):
 # - the learner ends with status 0 and every actor is stopped by it;
-# - the run reached its target: it ran all its iterations or reached the
-#   success-rate target (summary.json), and without --short the mean
-#   return of the last 5 iterations is above that of the first 5;
+# - the run reached its target: summary.json says target_reached (an
+#   evaluation reached training.target_success_rate; with --short,
+#   max_iterations will do); final_eval's success rate is printed;
 # - `learner verify-run`: no gap or repeat of iterations in metrics.jsonl,
 #   no batch used twice or in part, every checkpoint loads and agrees;
 # - the learner's restart lost at most one checkpoint interval;
@@ -55,7 +56,6 @@ done
 grasp_positive_int --actors "$actors"
 case "$seed" in ''|*[!0-9]*) echo "chaos.sh: --seed must be a non-negative integer, got '$seed'" >&2; exit 2 ;; esac
 config="$(grasp_config_path "$config")"
-if [ "$short" = 0 ] && [ -z "$iterations" ]; then iterations=60; fi
 if [ -z "$run_dir" ]; then run_dir="$repo/runs/chaos-$(date -u +%Y%m%d-%H%M%S)"; fi
 mkdir -p "$run_dir/logs"
 run_dir="$(cd "$run_dir" && pwd)"
@@ -104,8 +104,13 @@ echo "chaos.sh: run $run_id, $actors actors, config $config, $total iterations, 
 start_learner
 for ((i = 0; i < actors; i++)); do start_actor "$i"; done
 
-# The learner dies once, between 30 % and 60 % of the run, after a checkpoint.
-learner_kill_at=$(( (total * 3 + RANDOM % (total * 3 + 1)) / 10 ))
+# The learner dies once, after a checkpoint: at 30-60 % of a short run;
+# between iterations 12 and 30 of a full one, before fast.toml reaches its target.
+if [ "$short" = 1 ]; then
+  learner_kill_at=$(( (total * 3 + RANDOM % (total * 3 + 1)) / 10 ))
+else
+  learner_kill_at=$(( 12 + RANDOM % 19 ))
+fi
 [ "$learner_kill_at" -lt 2 ] && learner_kill_at=2
 actor_kills=0 learner_kills=0 lost="" waiting_cpu_max=0 survived=yes
 while kill -0 "$learner_pid" 2>/dev/null; do
@@ -188,14 +193,11 @@ verify=$("$bin/learner" "${verify_args[@]}" 2>&1) || fail "verify-run: $verify"
 printf '%s\n' "$verify"
 stop_reason=$(sed -n 's/.*"stop_reason": *"\([a-z_]*\)".*/\1/p' "$run_dir/summary.json")
 echo "stop_reason $stop_reason"
-case "$stop_reason" in target_reached|max_iterations) ;; *) fail "the run stopped with '$stop_reason'" ;; esac
+case "$stop_reason" in target_reached) ;; max_iterations) [ "$short" = 1 ] || fail "the run never reached its target" ;;
+  *) fail "the run stopped with '$stop_reason'" ;; esac
 if [ "$short" = 0 ]; then
-  returns=$(sed -n 's/.*"episode_return_mean":\([-0-9.e+]*\).*/\1/p' "$run_dir/metrics.jsonl")
-  first=$(printf '%s\n' "$returns" | head -5 | awk '{ s += $1 } END { printf "%.1f", s / NR }')
-  last=$(printf '%s\n' "$returns" | tail -5 | awk '{ s += $1 } END { printf "%.1f", s / NR }')
-  echo "return_first_5 $first"
-  echo "return_last_5 $last"
-  awk -v a="$first" -v b="$last" 'BEGIN { exit !(b > a) }' || fail "the return did not rise ($first -> $last)"
+  final_success=$(tr -d ' \n' <"$run_dir/summary.json" | sed -n 's/.*"final_eval":{[^}]*"success_rate":\([-0-9.e+]*\).*/\1/p')
+  echo "final_eval_success_rate $final_success"
 fi
 if [ "$learner_kills" = 1 ]; then
   [ "$lost" -le "$checkpoint_every" ] || fail "the learner's restart lost $lost iterations (more than $checkpoint_every)"
