@@ -6,7 +6,8 @@
 #                  [--interval S] [--bin DIR]
 #
 # Defaults: 10 minutes, 4 actors, assets/config/fast.toml (run with
-# --iterations 1000000 so it trains the whole time), a sample every 5 s.
+# --iterations 1000000 and --target-success-rate 2 so it trains the whole
+# time), a sample every 5 s.
 # The first fifth of the time is warm-up; the median of the last tenth of
 # the samples, against that of the first tenth after warm-up, must show
 # resident memory grown by less than 5 % in every process, no more file
@@ -65,7 +66,7 @@ trap cleanup EXIT
 
 echo "soak.sh: run $run_id, $actors actors, $minutes min, config $config, samples in $run_dir/soak.tsv" >&2
 "$bin/learner" --log-format json train --config "$config" --run-dir "$run_dir" --run-id "$run_id" \
-  --progress json --iterations 1000000 >"$logs/progress.txt" 2>"$logs/learner.log" &
+  --progress json --iterations 1000000 --target-success-rate 2 >"$logs/progress.txt" 2>"$logs/learner.log" &
 pids=($!) names=(learner)
 for ((i = 0; i < actors; i++)); do
   "$bin/actor" --log-format json run --config "$config" --run-id "$run_id" --actor-id "$i" \

@@ -87,6 +87,10 @@ enum Command {
         /// Overrides `ppo.seed` (initial weights and minibatch shuffling).
         #[arg(long)]
         seed: Option<u64>,
+        /// Overrides `training.target_success_rate`; above 1 the run never
+        /// stops at a target (what `deploy/soak.sh` passes).
+        #[arg(long)]
+        target_success_rate: Option<f64>,
         /// Progress lines on standard output: `text` for people, `json` for programs.
         #[arg(long, value_enum, default_value_t = Progress::Text)]
         progress: Progress,
@@ -146,6 +150,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             run_id,
             iterations,
             seed,
+            target_success_rate,
             progress,
             demo_envs,
         } => {
@@ -155,6 +160,10 @@ fn execute(command: Command) -> anyhow::Result<()> {
             config.ppo.total_iterations = iterations_override(iterations, config.ppo.total_iterations)?;
             if let Some(seed) = seed {
                 config.ppo.seed = seed;
+            }
+            if let Some(rate) = target_success_rate {
+                anyhow::ensure!(rate > 0.0, "--target-success-rate must be above 0, got {rate}");
+                config.training.target_success_rate = rate;
             }
             if source == Source::Ipc {
                 let run_id = run_id.context("--source ipc needs --run-id ID (the id its actors were given)")?;

@@ -106,7 +106,7 @@ fn both_presets_load_and_the_training_section_is_checked() {
     let text = report_text().replacen("max_policy_lag = 0", "max_policy_lag = 3", 1);
     let err = load_variant(dir.path(), &text).unwrap_err().to_string();
     assert!(err.contains("training.max_policy_lag") && err.contains("transport.max_policy_lag"), "{err}");
-    let text = report_text().replace("target_success_rate = 1.5", "target_success_rate = -0.1");
+    let text = report_text().replace("target_success_rate = 0.7", "target_success_rate = -0.1");
     let err = load_variant(dir.path(), &text).unwrap_err().to_string();
     assert!(err.contains("training.target_success_rate"), "{err}");
 }

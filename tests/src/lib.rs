@@ -260,10 +260,11 @@ pub fn ipc_peer(name: &str, config: &std::path::Path, run: &str, args: &[&str]) 
 
 /// A tiny training config in `dir` (report.toml made small: the full
 /// observation, 2 s episodes, 512 samples per iteration, a 32-unit
-/// network, an evaluation every 2 iterations), with `overrides` replacing
+/// network, an evaluation every 2 iterations, no success target: the run
+/// goes to its last iteration), with `overrides` replacing
 /// any of those or other `key = value` lines. Returns its path.
 pub fn tiny_training_config(dir: &std::path::Path, overrides: &[(&str, &str)]) -> PathBuf {
-    let base: [(&str, &str); 13] = [
+    let base: [(&str, &str); 14] = [
         ("preset", "\"full\""),
         ("time_limit_s", "2.0"),
         ("total_iterations", "10"),
@@ -277,6 +278,7 @@ pub fn tiny_training_config(dir: &std::path::Path, overrides: &[(&str, &str)]) -
         ("eval_episodes", "4"),
         ("final_eval_episodes", "6"),
         ("learner_gone_timeout_s", "30.0"),
+        ("target_success_rate", "1.5"),
     ];
     let mut all: Vec<(&str, &str)> =
         base.iter().map(|(k, v)| (*k, overrides.iter().find(|(o, _)| o == k).map_or(*v, |(_, v)| *v))).collect();

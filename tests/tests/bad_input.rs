@@ -63,6 +63,12 @@ fn a_bad_config_or_command_line_exits_2_naming_the_key() {
         ),
         (
             "learner",
+            vec!["train", "--config", good, "--run-dir", run_dir, "--run-id", &run, "--target-success-rate", "0"],
+            "--target-success-rate",
+        ),
+        ("learner", vec!["train", "--config", good, "--run-dir", run_dir, "--run-id", &run, "--seed", "ten"], "--seed"),
+        (
+            "learner",
             vec!["train", "--config", good, "--run-dir", run_dir, "--resume", "--resume-if-present"],
             "--resume",
         ),
