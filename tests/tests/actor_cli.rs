@@ -129,8 +129,7 @@ fn constant_policy_file(dir: &std::path::Path, omega: f32) -> std::path::PathBuf
     let bias = layout
         .tensors()
         .into_iter()
-        .filter(|t| t.name.contains("bias") && t.len == 2)
-        .last()
+        .rfind(|t| t.name.contains("bias") && t.len == 2)
         .expect("an output bias of the action's size");
     weights[bias.offset + 1] = omega;
     let snapshot = PolicySnapshot::from_parts(layout, weights, None, 7).unwrap();

@@ -23,7 +23,7 @@ impl RandomPolicy {
 impl Policy for RandomPolicy {
     fn reset(&mut self, episode_seed: u64) {
         // A stream of its own, apart from the environment's draws.
-        self.rng = ChaCha8Rng::seed_from_u64(episode_seed ^ 0x5eed_0f_ac7105);
+        self.rng = ChaCha8Rng::seed_from_u64(episode_seed ^ 0x5eed_0fac_7105);
     }
     fn act(&mut self, _observation: &[f32]) -> [f64; 2] {
         [self.rng.random_range(-self.max[0]..=self.max[0]), self.rng.random_range(-self.max[1]..=self.max[1])]

@@ -172,12 +172,14 @@ impl SceneTemplate {
                 .set_motor_max_force(JointAxis::AngX, spec.max_torque_nm as Real);
         }
 
-        let mut integration_parameters = IntegrationParameters::default();
-        integration_parameters.dt = config.dt_s() as Real;
-        integration_parameters.num_solver_iterations = config.physics.solver_iterations as usize;
-        // Recycled contact points drift inside a thin collar: see shared notes/task.md.
-        integration_parameters.contact_recycling = false;
-        integration_parameters.normalized_prediction_distance = config.physics.contact_prediction_distance_m as Real;
+        let integration_parameters = IntegrationParameters {
+            dt: config.dt_s() as Real,
+            num_solver_iterations: config.physics.solver_iterations as usize,
+            // Recycled contact points drift inside a thin collar: see shared notes/task.md.
+            contact_recycling: false,
+            normalized_prediction_distance: config.physics.contact_prediction_distance_m as Real,
+            ..IntegrationParameters::default()
+        };
 
         Ok(Self {
             bodies,

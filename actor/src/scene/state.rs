@@ -84,7 +84,7 @@ impl Scene {
     pub fn set_joint_angles(&mut self, q_rad: &[f64; NUM_JOINTS]) {
         let current = self.joint_angles();
         let (mb, _) = self.world.multibody_joints.get_mut(self.handles.joints[0]).expect("joint exists");
-        let mut displacement = vec![0.0 as Real; mb.ndofs()];
+        let mut displacement: Vec<Real> = vec![0.0; mb.ndofs()];
         for i in 0..NUM_JOINTS {
             let (mb, id) = self.world.multibody_joints.get(self.handles.joints[i]).expect("joint exists");
             let dof = mb.link(id).expect("link exists").assembly_id();

@@ -65,6 +65,8 @@ impl Validate for RewardConfig {
         in_range(p, "touching_distance_m", self.touching_distance_m, 0.0, 0.01)?;
         positive(p, "on_end_effector_max_distance_m", self.on_end_effector_max_distance_m)?;
         in_range(p, "fall_min_height_above_desk_m", self.fall_min_height_above_desk_m, 0.0, 1.0)?;
+        // Written negated on purpose: a NaN fails the check too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(self.fall_max_distance_m > self.on_end_effector_max_distance_m) {
             return Err(InvalidValue::new(
                 format!("{p}.fall_max_distance_m"),
