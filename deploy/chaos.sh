@@ -54,7 +54,7 @@ while [ $# -gt 0 ]; do
   esac
 done
 grasp_positive_int --actors "$actors"
-case "$seed" in ''|*[!0-9]*) echo "chaos.sh: --seed must be a non-negative integer, got '$seed'" >&2; exit 2 ;; esac
+grasp_non_negative_int --seed "$seed"
 config="$(grasp_config_path "$config")"
 if [ -z "$run_dir" ]; then run_dir="$repo/runs/chaos-$(date -u +%Y%m%d-%H%M%S)"; fi
 mkdir -p "$run_dir/logs"

@@ -7,6 +7,11 @@ grasp_positive_int() {
   case "$2" in ''|*[!0-9]*|0) echo "$grasp_script: $1 must be a positive integer, got '$2'" >&2; exit 2 ;; esac
 }
 
+# grasp_non_negative_int FLAG VALUE: exits 2 unless VALUE is an integer >= 0.
+grasp_non_negative_int() {
+  case "$2" in ''|*[!0-9]*) echo "$grasp_script: $1 must be a non-negative integer, got '$2'" >&2; exit 2 ;; esac
+}
+
 # grasp_config_path FILE: prints FILE's absolute path; exits 2 if it is missing.
 grasp_config_path() {
   [ -f "$1" ] || { echo "$grasp_script: $1: no such config file" >&2; exit 2; }

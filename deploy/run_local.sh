@@ -40,7 +40,7 @@ while [ $# -gt 0 ]; do
 done
 grasp_positive_int --actors "$actors"
 config="$(grasp_config_path "$config")"
-case "$seed" in *[!0-9]*) echo "run_local.sh: --seed must be a non-negative integer, got '$seed'" >&2; exit 2 ;; esac
+[ -z "$seed" ] || grasp_non_negative_int --seed "$seed"
 if [ -z "$run_dir" ]; then run_dir="$repo/runs/$(date -u +%Y%m%d-%H%M%S)"; fi
 mkdir -p "$run_dir/logs"
 run_dir="$(cd "$run_dir" && pwd)"
