@@ -391,20 +391,24 @@ fn ipc_batch_actor(config: &Config, run: &RunId) -> Result<()> {
     let steps = steps(config);
     let dim = config.observation.preset.dim();
     let final_observation = vec![0.5; dim];
-    let mut sender_side_ns = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    let mut write_ns = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    let mut publish_ns = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
     for _ in 0..BATCHES + WARMUP_BATCHES {
         let t0 = monotonic_ns();
         let mut batch = port.begin_batch(version)?;
         for (obs, action, log_prob, reward) in &steps {
             batch.push(obs, *action, *log_prob, *reward, StepEnd::Continues)?;
         }
+        let t1 = monotonic_ns();
         batch.publish(&final_observation)?;
-        sender_side_ns.push(monotonic_ns() - t0);
+        write_ns.push(t1 - t0);
+        publish_ns.push(monotonic_ns() - t1);
         std::thread::sleep(BATCH_PAUSE);
     }
     eprintln!(
-        "ipc-bench: iceoryx2 batch, actor side (loan, write, send, notify): p50 {:.2} us",
-        percentile_us(&sender_side_ns[WARMUP_BATCHES..], 0.5)
+        "ipc-bench: iceoryx2 batch, actor side: loan and write p50 {:.2} us, publish (header, send, notify) p50 {:.2} us",
+        percentile_us(&write_ns[WARMUP_BATCHES..], 0.5),
+        percentile_us(&publish_ns[WARMUP_BATCHES..], 0.5)
     );
     wait_for_stop(&mut port)
 }
@@ -539,11 +543,18 @@ fn ipc_weights_learner(config: &Config, run: &RunId) -> Result<()> {
     }
     port.serve_late_joiners();
     wait_for_stdin_line()?;
+    let mut publish_ns = Vec::with_capacity(WARMUP_VERSIONS + WEIGHT_VERSIONS);
     for v in 0..(WARMUP_VERSIONS + WEIGHT_VERSIONS) as u64 {
+        let t0 = monotonic_ns();
         // The weights are in the learner's memory; publishing copies them in.
         port.publish_weights(v + 2, 7, &NormaliserStats::default(), &w)?;
+        publish_ns.push(monotonic_ns() - t0);
         std::thread::sleep(WEIGHTS_PAUSE);
     }
+    eprintln!(
+        "ipc-bench: iceoryx2 weights, learner side (loan, copy, check, send, notify): p50 {:.2} us",
+        percentile_us(&publish_ns[WARMUP_VERSIONS..], 0.5)
+    );
     port.send_stop()?;
     Ok(())
 }

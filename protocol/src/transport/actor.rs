@@ -4,7 +4,6 @@
 use core::mem::MaybeUninit;
 use std::time::{Duration, Instant};
 
-use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
@@ -31,7 +30,7 @@ use super::services::{
     self, event, name, BatchService, Contract, ControlService, EvalResultService, EventService, WeightsService,
 };
 use super::validate::{check_weights, RejectCounts};
-use super::wait::{drain, wait_for_events, Wake};
+use super::wait::{Wake, WakeupListener};
 
 /// How an episode that ended at a step went (for the batch's statistics).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -149,12 +148,11 @@ pub struct ActorPort {
     actor_id: u32,
     contract: Contract,
     run: RunId,
-    waitset: WaitSet<ipc::Service>,
     publisher: Publisher<ipc::Service, [Transition], BatchHeader>,
     learner_notifier: Notifier<ipc::Service>,
     weights: Subscriber<ipc::Service, [f32], WeightsHeader>,
     control: Subscriber<ipc::Service, ControlMessage, ()>,
-    wakeup: Listener<ipc::Service>,
+    wakeup: WakeupListener,
     eval_results: Publisher<ipc::Service, EvalResult, ()>,
     cleaner: Cleaner,
     next_sequence: u64,
@@ -238,6 +236,7 @@ impl ActorPort {
             .listener_builder()
             .create()
             .map_err(|cause| port_err(PortCreateError::Listener { service: name::ACTOR_WAKEUP, cause }))?;
+        let wakeup = WakeupListener::new(wakeup, name::ACTOR_WAKEUP).map_err(port_err)?;
         let eval_results = eval_result_service
             .publisher_builder()
             .max_loaned_samples(1)
@@ -247,15 +246,11 @@ impl ActorPort {
         if let Err(e) = learner_notifier.notify_with_custom_event_id(event::PEER_JOINED) {
             tracing::warn!(actor_id, error = ?e, "cannot tell the learner this actor joined");
         }
-        let waitset = WaitSetBuilder::new()
-            .create::<ipc::Service>()
-            .map_err(|cause| port_err(PortCreateError::WaitSet { cause }))?;
         tracing::info!(run = %run, actor_id, fingerprint = format_args!("{:016x}", contract.fingerprint), "actor connected");
         Ok(Self {
             actor_id,
             contract,
             run: run.clone(),
-            waitset,
             publisher,
             learner_notifier,
             weights,
@@ -398,20 +393,30 @@ impl ActorPort {
     /// [`poll_control`](Self::poll_control).
     pub fn wait(&mut self, timeout: Duration) -> Result<Wake, WaitError> {
         let deadline = Instant::now().checked_add(timeout);
-        // Messages already here (their wake-up may have been drained by
-        // `publish`) end the wait at once.
-        if self.weights.has_samples().unwrap_or(false) || self.control.has_samples().unwrap_or(false) {
-            return Ok(Wake::Events);
-        }
         loop {
+            // Wake-ups of messages already taken must not end the next
+            // block at once; messages already here (their wake-up may have
+            // been drained by `publish`) end the wait now.
+            self.drain_wakeups()?;
+            if self.has_messages() {
+                return Ok(Wake::Events);
+            }
             self.cleaner.run_if_due();
             let left = deadline.map_or(Duration::MAX, |d| d.saturating_duration_since(Instant::now()));
             let slice = left.min(self.cleaner.time_until_due());
-            match wait_for_events(&self.waitset, &self.wakeup, name::ACTOR_WAKEUP, slice, |_| {})? {
+            match self.wakeup.wait(slice)? {
+                // The messages are read before the events: the events are
+                // drained by the next wait (or `publish`).
+                Wake::Events if self.has_messages() => return Ok(Wake::Events),
+                Wake::Events => continue,
                 Wake::Timeout if !left.is_zero() && slice < left => continue,
                 wake => return Ok(wake),
             }
         }
+    }
+
+    fn has_messages(&self) -> bool {
+        self.weights.has_samples().unwrap_or(false) || self.control.has_samples().unwrap_or(false)
     }
 
     /// Sends the answer to an evaluation request (its `fingerprint` and
@@ -456,7 +461,7 @@ impl ActorPort {
     }
 
     fn drain_wakeups(&mut self) -> Result<(), WaitError> {
-        drain(&self.wakeup, name::ACTOR_WAKEUP, &mut |_| {})
+        self.wakeup.drain(&mut |_| {})
     }
 }
 

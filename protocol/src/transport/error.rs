@@ -137,6 +137,14 @@ pub enum PortCreateError {
         /// iceoryx2's reason.
         cause: WaitSetCreateError,
     },
+    /// The wake-up listener could not be attached to its WaitSet.
+    #[error("cannot attach the {service} listener to its WaitSet: {cause:?}")]
+    Attach {
+        /// The event service.
+        service: &'static str,
+        /// iceoryx2's reason.
+        cause: WaitSetAttachmentError,
+    },
 }
 
 /// Connecting an [`ActorPort`](super::ActorPort) or
@@ -177,14 +185,6 @@ pub enum ConnectError {
 /// Waiting for events failed.
 #[derive(Debug, thiserror::Error)]
 pub enum WaitError {
-    /// The listener could not be attached to the WaitSet.
-    #[error("cannot attach the {service} listener to the WaitSet: {cause:?}")]
-    Attach {
-        /// The event service.
-        service: &'static str,
-        /// iceoryx2's reason.
-        cause: WaitSetAttachmentError,
-    },
     /// The WaitSet failed while waiting.
     #[error("waiting on the {service} events failed: {cause:?}")]
     Run {

@@ -6,7 +6,6 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use iceoryx2::identifiers::UniquePublisherId;
-use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
@@ -30,8 +29,8 @@ use super::node::{iceoryx2_config, open_node, RunId};
 use super::services::{
     self, event, name, BatchService, Contract, ControlService, EvalResultService, EventService, WeightsService,
 };
-use super::validate::{all_finite, check_batch, BatchRules, Reject, RejectCounts, RejectKind};
-use super::wait::{drain, wait_for_events, Wake};
+use super::validate::{all_finite, check_batch, copy_finite, BatchRules, Reject, RejectCounts, RejectKind};
+use super::wait::{Wake, WakeupListener};
 
 type WeightsLoan = SampleMutUninit<ipc::Service, [MaybeUninit<f32>], WeightsHeader>;
 type WeightsSample = SampleMut<ipc::Service, [f32], WeightsHeader>;
@@ -95,9 +94,8 @@ pub struct LearnerPort {
     contract: Contract,
     rules: BatchRules,
     run: RunId,
-    waitset: WaitSet<ipc::Service>,
     batches: Subscriber<ipc::Service, [Transition], BatchHeader>,
-    wakeup: Listener<ipc::Service>,
+    wakeup: WakeupListener,
     weights: Publisher<ipc::Service, [f32], WeightsHeader>,
     control: Publisher<ipc::Service, ControlMessage, ()>,
     actor_notifier: Notifier<ipc::Service>,
@@ -105,7 +103,6 @@ pub struct LearnerPort {
     cleaner: Cleaner,
     current_version: Option<u64>,
     control_sequence: u64,
-    just_woke: bool,
     actors: HashMap<u32, ActorTrack>,
     stats: LearnerStats,
     _batch_service: BatchService,
@@ -140,6 +137,7 @@ impl LearnerPort {
             .listener_builder()
             .create()
             .map_err(|cause| port_err(PortCreateError::Listener { service: name::LEARNER_WAKEUP, cause }))?;
+        let wakeup = WakeupListener::new(wakeup, name::LEARNER_WAKEUP).map_err(port_err)?;
         // A crashed predecessor's subscriber holds the one slot until cleaned.
         let make_subscriber = || batch_service.subscriber_builder().create();
         let batches = match make_subscriber() {
@@ -171,9 +169,6 @@ impl LearnerPort {
             .subscriber_builder()
             .create()
             .map_err(|cause| port_err(PortCreateError::Subscriber { service: name::EVAL_RESULTS, cause }))?;
-        let waitset = WaitSetBuilder::new()
-            .create::<ipc::Service>()
-            .map_err(|cause| port_err(PortCreateError::WaitSet { cause }))?;
         let rules = BatchRules {
             fingerprint: contract.fingerprint,
             observation_dim: contract.observation_dim,
@@ -187,7 +182,6 @@ impl LearnerPort {
             contract,
             rules,
             run: run.clone(),
-            waitset,
             batches,
             wakeup,
             weights,
@@ -197,7 +191,6 @@ impl LearnerPort {
             cleaner,
             current_version: None,
             control_sequence: 0,
-            just_woke: false,
             actors: HashMap::new(),
             stats: LearnerStats::default(),
             _batch_service: batch_service,
@@ -235,17 +228,18 @@ impl LearnerPort {
     /// logged with their reason and counted in [`stats`](Self::stats).
     /// Non-blocking.
     pub fn receive(&mut self) -> Result<Option<ReceivedBatch>, ReceiveMessageError> {
-        // `wait` has just drained the wake-ups; otherwise look at them here.
-        if !std::mem::take(&mut self.just_woke) {
-            self.handle_events();
-        }
         loop {
             let sample = self.batches.receive().map_err(|cause| ReceiveMessageError::Receive {
                 service: name::BATCHES,
                 limit_hint: "transport.learner_max_held_batches",
                 cause,
             })?;
-            let Some(sample) = sample else { return Ok(None) };
+            let Some(sample) = sample else {
+                // All taken: now the wake-ups (joins), off the path from an
+                // actor's notify to the learner holding its batch.
+                self.handle_events();
+                return Ok(None);
+            };
             match self.check(&sample) {
                 Ok(()) => {
                     self.stats.accepted += 1;
@@ -308,8 +302,11 @@ impl LearnerPort {
         normaliser: &NormaliserStats,
         weights: &[f32],
     ) -> Result<(), PublishWeightsError> {
-        self.publish_weights_impl(version, weight_layout, normaliser, weights.len(), |sample| {
-            sample.write_from_slice(weights)
+        self.publish_weights_impl(version, weight_layout, normaliser, weights.len(), |mut sample| {
+            // One pass over the weights: copied in and checked together.
+            let finite = copy_finite(sample.payload_mut(), weights);
+            // SAFETY: `copy_finite` wrote every element (the loan has `weights.len()`).
+            (unsafe { sample.assume_init() }, finite)
         })
     }
 
@@ -327,7 +324,8 @@ impl LearnerPort {
             // Zeroed first so `fill` sees initialised memory.
             let mut sample = sample.write_from_fn(|_| 0.0);
             fill(sample.payload_mut());
-            sample
+            let finite = all_finite(sample.payload());
+            (sample, finite)
         })
     }
 
@@ -337,7 +335,7 @@ impl LearnerPort {
         weight_layout: u64,
         normaliser: &NormaliserStats,
         count: usize,
-        fill: impl FnOnce(WeightsLoan) -> WeightsSample,
+        fill: impl FnOnce(WeightsLoan) -> (WeightsSample, bool),
     ) -> Result<(), PublishWeightsError> {
         let max = self.contract.transport.max_weights;
         if count as u64 > max {
@@ -359,9 +357,10 @@ impl LearnerPort {
             normaliser: *normaliser,
             loan_time_ns,
         };
-        let sample = fill(sample);
-        // Checked once here, so actors need not scan every weight again.
-        if !all_finite(sample.payload()) {
+        // `fill` writes the weights and says whether all are finite: checked
+        // once here, so actors need not scan every weight again.
+        let (sample, finite) = fill(sample);
+        if !finite {
             return Err(PublishWeightsError::NotFinite { version });
         }
         sample.send().map_err(|cause| PublishWeightsError::Send { version, cause })?;
@@ -457,38 +456,30 @@ impl LearnerPort {
     /// actors that join. Then call [`receive`](Self::receive) until `None`.
     pub fn wait(&mut self, timeout: Duration) -> Result<Wake, WaitError> {
         let deadline = Instant::now().checked_add(timeout);
-        if self.batches.has_samples().unwrap_or(false) || self.eval_results.has_samples().unwrap_or(false) {
-            return Ok(Wake::Events);
-        }
         loop {
+            // Joins first, and no stale wake-up may end the block below at once.
+            self.handle_events();
+            if self.has_messages() {
+                return Ok(Wake::Events);
+            }
             if self.cleaner.run_if_due() > 0 {
                 self.serve_late_joiners();
             }
             let left = deadline.map_or(Duration::MAX, |d| d.saturating_duration_since(Instant::now()));
             let slice = left.min(self.cleaner.time_until_due());
-            let mut batch = false;
-            let mut joined = false;
-            let wake = wait_for_events(&self.waitset, &self.wakeup, name::LEARNER_WAKEUP, slice, |id| {
-                batch |= id == event::BATCH || id == event::EVAL_RESULT;
-                joined |= id == event::PEER_JOINED;
-            })?;
-            if joined {
-                self.serve_late_joiners();
-            }
-            match wake {
-                Wake::Events
-                    if batch
-                        || self.batches.has_samples().unwrap_or(false)
-                        || self.eval_results.has_samples().unwrap_or(false) =>
-                {
-                    self.just_woke = true;
-                    return Ok(Wake::Events);
-                }
+            match self.wakeup.wait(slice)? {
+                // Straight to the batch: its wake-up is drained by the
+                // `receive` that finds nothing more, or the next wait.
+                Wake::Events if self.has_messages() => return Ok(Wake::Events),
                 Wake::Events => continue,
                 Wake::Timeout if !left.is_zero() && slice < left => continue,
                 wake => return Ok(wake),
             }
         }
+    }
+
+    fn has_messages(&self) -> bool {
+        self.batches.has_samples().unwrap_or(false) || self.eval_results.has_samples().unwrap_or(false)
     }
 
     /// Serves actors that joined since the last call (they get the newest
@@ -524,7 +515,7 @@ impl LearnerPort {
     /// Handles pending wake-ups without blocking (joins).
     fn handle_events(&mut self) {
         let mut joined = false;
-        if let Err(e) = drain(&self.wakeup, name::LEARNER_WAKEUP, &mut |id| joined |= id == event::PEER_JOINED) {
+        if let Err(e) = self.wakeup.drain(&mut |id| joined |= id == event::PEER_JOINED) {
             tracing::debug!(error = %e, "draining wake-ups failed");
         }
         if joined {

@@ -3,6 +3,7 @@
 //! panic: the learner goes on with the next one.
 
 use core::fmt;
+use core::mem::MaybeUninit;
 
 use crate::config::MAX_OBSERVATION_DIM;
 
@@ -316,6 +317,25 @@ fn finite(x: f32) -> bool {
 /// scanning in blocks without branches inside a block.
 pub fn all_finite(values: &[f32]) -> bool {
     values.chunks(1024).all(|block| block.iter().fold(true, |ok, x| ok & finite(*x)))
+}
+
+/// Copies `src` into `dst` (of the same length) and returns true if every
+/// value is finite: [`all_finite`] and the copy in one pass over memory.
+///
+/// # Panics
+/// If the lengths differ.
+pub fn copy_finite(dst: &mut [MaybeUninit<f32>], src: &[f32]) -> bool {
+    assert_eq!(dst.len(), src.len(), "copy_finite: destination and source lengths differ");
+    let mut ok = true;
+    for (d, s) in dst.chunks_mut(1024).zip(src.chunks(1024)) {
+        let mut block_ok = true;
+        for (d, s) in d.iter_mut().zip(s) {
+            d.write(*s);
+            block_ok &= finite(*s);
+        }
+        ok &= block_ok;
+    }
+    ok
 }
 
 /// Every check of one transition at once, without early exits.
