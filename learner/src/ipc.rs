@@ -209,6 +209,8 @@ fn convert(
         policy_versions: vec![header.policy_version; n],
         bootstraps: Vec::new(),
     };
+    // The k-th truncated transition's next observation is the header's entry k.
+    let mut truncated_next = header.truncated_next_observations[..header.truncations as usize].iter();
     for (t, tr) in used.iter().enumerate() {
         f.observations.extend_from_slice(&tr.observation[..dim]);
         f.actions.extend_from_slice(&tr.action);
@@ -217,7 +219,8 @@ fn convert(
         f.terminated.push(tr.terminal == 1);
         f.truncated.push(tr.truncated == 1);
         if tr.truncated == 1 {
-            f.bootstraps.push(Bootstrap { step: t, observation: tr.next_observation[..dim].to_vec() });
+            let next = truncated_next.next().expect("the batch check matched truncations to the header's table");
+            f.bootstraps.push(Bootstrap { step: t, observation: next[..dim].to_vec() });
         } else if t + 1 == n && tr.terminal == 0 {
             f.bootstraps.push(Bootstrap { step: t, observation: header.final_observation[..dim].to_vec() });
         }

@@ -110,3 +110,19 @@ fn both_presets_load_and_the_training_section_is_checked() {
     let err = load_variant(dir.path(), &text).unwrap_err().to_string();
     assert!(err.contains("training.target_success_rate"), "{err}");
 }
+
+#[test]
+fn episodes_too_short_for_the_batch_header_are_refused_with_the_fix() {
+    // 0.5 s episodes at 20 Hz are 10 steps: a 256-step batch could end 26
+    // of them by the time limit, more than a batch header carries.
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replace("time_limit_s = 6.0", "time_limit_s = 0.5");
+    let err = load_variant(dir.path(), &text).unwrap_err();
+    let message = err.to_string();
+    assert!(matches!(err, ConfigLoadError::Invalid { .. }), "{message}");
+    assert!(message.contains("episode.time_limit_s") && message.contains("26 times"), "{message}");
+    assert!(message.contains("longer episodes or smaller batches"), "{message}");
+    // 1.5 s (30 steps) fits: at most 9 cut-offs per batch.
+    let text = report_text().replace("time_limit_s = 6.0", "time_limit_s = 1.5");
+    load_variant(dir.path(), &text).unwrap();
+}

@@ -446,10 +446,15 @@ fn rules(config: &Config) -> BatchRules {
     }
 }
 
-fn write_frame(stream: &mut UnixStream, bytes: &[u8]) -> Result<()> {
-    stream.write_all(&(bytes.len() as u64).to_le_bytes())?;
-    stream.write_all(bytes)?;
-    Ok(())
+/// A frame in `buf` (reused): an 8-byte little-endian length, then
+/// `value` postcard-encoded, so one `write` sends it (one wake-up of the reader).
+fn encode_frame<T: Serialize>(value: &T, mut buf: Vec<u8>) -> Result<Vec<u8>> {
+    buf.clear();
+    buf.extend_from_slice(&[0; 8]);
+    let mut buf = postcard::to_extend(value, buf)?;
+    let len = (buf.len() - 8) as u64;
+    buf[..8].copy_from_slice(&len.to_le_bytes());
+    Ok(buf)
 }
 
 fn read_frame(stream: &mut UnixStream, buf: &mut Vec<u8>) -> Result<bool> {
@@ -511,9 +516,8 @@ fn uds_batch_actor(config: &Config, socket: &Path) -> Result<()> {
             loan_time_ns,
             ..Default::default()
         };
-        buf.clear();
-        buf = postcard::to_extend(&batch, buf)?;
-        write_frame(&mut stream, &buf)?;
+        buf = encode_frame(&batch, buf)?;
+        stream.write_all(&buf)?;
         sender_side_ns.push(monotonic_ns() - loan_time_ns);
         std::thread::sleep(BATCH_PAUSE);
     }
@@ -599,10 +603,9 @@ fn uds_weights_learner(config: &Config, socket: &Path) -> Result<()> {
         };
         // The same check the iceoryx2 learner makes before publishing.
         ensure!(all_finite(&w), "weights are not finite");
-        buf.clear();
-        buf = postcard::to_extend(&WireWeightsRef { header, weights: &w }, buf)?;
+        buf = encode_frame(&WireWeightsRef { header, weights: &w }, buf)?;
         for s in &mut streams {
-            write_frame(s, &buf)?;
+            s.write_all(&buf)?;
         }
         std::thread::sleep(WEIGHTS_PAUSE);
     }

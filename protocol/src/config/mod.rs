@@ -125,6 +125,23 @@ impl Validate for Config {
                 ),
             ));
         }
+        // A batch header carries the next observation of every time-limit
+        // cut-off in the batch; consecutive cut-offs are an episode apart.
+        let episode_steps = ((self.episode.time_limit_s - 1e-9) / self.physics.control_period_s).ceil().max(1.0) as u64;
+        let per_batch = self.transport.transitions_per_batch.saturating_sub(1) / episode_steps + 1;
+        let max = crate::transport::MAX_TRUNCATIONS_PER_BATCH as u64;
+        if per_batch > max {
+            return Err(InvalidValue::new(
+                "episode.time_limit_s",
+                self.episode.time_limit_s,
+                format!(
+                    "episodes of {episode_steps} control steps can end {per_batch} times by the time limit in one batch of \
+                     transport.transitions_per_batch = {} steps, but a batch header carries at most {max}: use longer \
+                     episodes or smaller batches",
+                    self.transport.transitions_per_batch
+                ),
+            ));
+        }
         // The report puts the cuboid's centre at the path's minimum: the tool
         // point starts there.
         let start_z = self.path.z_at(self.path.vertex_y_m());

@@ -24,6 +24,7 @@ use super::error::{
 };
 use super::messages::{
     BatchHeader, ControlKind, ControlMessage, EpisodeStats, EvalResult, NormaliserStats, Transition, WeightsHeader,
+    MAX_TRUNCATIONS_PER_BATCH,
 };
 use super::node::{iceoryx2_config, open_node, RunId};
 use super::services::{
@@ -304,6 +305,7 @@ impl ActorPort {
             slots,
             capacity: n,
             len: 0,
+            truncations: 0,
             episodes: EpisodeStats::default(),
             policy_version,
             loan_time_ns,
@@ -475,6 +477,8 @@ pub struct BatchWriter<'a> {
     slots: *mut MaybeUninit<Transition>,
     capacity: usize,
     len: usize,
+    /// Truncated transitions so far: entries of the header's table in use.
+    truncations: usize,
     episodes: EpisodeStats,
     policy_version: u64,
     loan_time_ns: u64,
@@ -516,23 +520,45 @@ impl BatchWriter<'_> {
             return Err(WriteBatchError::Full { capacity: self.capacity() });
         }
         let dim = self.port.contract.observation_dim;
-        let mut t = Transition { action, log_prob, reward, ..Transition::ZERO };
-        t.observation = pad(observation, dim)?;
+        if observation.len() != dim {
+            return Err(WriteBatchError::ObservationDim { got: observation.len(), dim });
+        }
+        let (mut terminal, mut truncated) = (0, 0);
         match end {
             StepEnd::Continues => {}
             StepEnd::Terminal(e) => {
-                t.terminal = 1;
+                terminal = 1;
                 self.episodes.record(e.episode_return, e.length_steps, e.success);
             }
             StepEnd::Truncated { next_observation, episode: e } => {
-                t.truncated = 1;
-                t.next_observation = pad(next_observation, dim)?;
+                if self.truncations == MAX_TRUNCATIONS_PER_BATCH {
+                    return Err(WriteBatchError::TooManyTruncations { max: MAX_TRUNCATIONS_PER_BATCH });
+                }
+                let slot = pad(next_observation, dim)?;
+                self.sample.user_header_mut().truncated_next_observations[self.truncations] = slot;
+                self.truncations += 1;
+                truncated = 1;
                 self.episodes.record(e.episode_return, e.length_steps, e.success);
             }
         }
+        // Written field by field straight into shared memory: no
+        // intermediate copy of the transition.
         // SAFETY: `len < capacity` (checked above) and `slots` points at the
-        // loaned slice of `capacity` elements, which this writer owns.
-        unsafe { (*self.slots.add(self.len)).write(t) };
+        // loaned slice of `capacity` elements, which this writer owns; every
+        // field (and so every byte: the layout has no padding) is written
+        // before `publish` assumes the slot initialised.
+        unsafe {
+            let t = (*self.slots.add(self.len)).as_mut_ptr();
+            let obs = &mut (*t).observation;
+            obs[..dim].copy_from_slice(observation);
+            obs[dim..].fill(0.0);
+            (*t).action = action;
+            (*t).log_prob = log_prob;
+            (*t).reward = reward;
+            (*t).terminal = terminal;
+            (*t).truncated = truncated;
+            (*t).reserved = [0; 2];
+        }
         self.len += 1;
         Ok(())
     }
@@ -542,7 +568,7 @@ impl BatchWriter<'_> {
     /// sequence number. Waits while the learner's queue for this actor is
     /// full, at most `transport.batch_send_timeout_ms`.
     pub fn publish(self, final_observation: &[f32]) -> Result<u64, PublishBatchError> {
-        let Self { port, mut sample, len, episodes, policy_version, loan_time_ns, .. } = self;
+        let Self { port, mut sample, len, truncations, episodes, policy_version, loan_time_ns, .. } = self;
         let actor_id = port.actor_id;
         if len == 0 {
             return Err(PublishBatchError::Empty { actor_id });
@@ -555,18 +581,19 @@ impl BatchWriter<'_> {
         }
         let sequence = port.next_sequence;
         port.next_sequence += 1;
-        *sample.user_header_mut() = BatchHeader {
-            fingerprint: port.contract.fingerprint,
-            actor_id,
-            observation_dim: dim as u32,
-            sequence,
-            policy_version,
-            transitions: len as u32,
-            reserved: 0,
-            episodes,
-            final_observation,
-            loan_time_ns,
-        };
+        let header = sample.user_header_mut();
+        // `push` wrote the first `truncations` entries in place.
+        header.truncated_next_observations[truncations..].fill([0.0; MAX_OBSERVATION_DIM]);
+        header.fingerprint = port.contract.fingerprint;
+        header.actor_id = actor_id;
+        header.observation_dim = dim as u32;
+        header.sequence = sequence;
+        header.policy_version = policy_version;
+        header.transitions = len as u32;
+        header.truncations = truncations as u32;
+        header.episodes = episodes;
+        header.final_observation = final_observation;
+        header.loan_time_ns = loan_time_ns;
         // SAFETY: slots 0..len were written by `push`, the rest just above.
         let sample = unsafe { sample.assume_init() };
         let delivered = sample.send().map_err(|cause| PublishBatchError::Send { actor_id, sequence, cause })?;

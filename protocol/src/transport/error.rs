@@ -227,13 +227,23 @@ pub enum WriteBatchError {
         /// The batch's capacity.
         capacity: usize,
     },
-    /// The final observation has more entries than the preset's dimension.
-    #[error("final observation has {got} entries but the observation preset has {dim}")]
+    /// An observation's length is not the preset's dimension.
+    #[error("an observation has {got} entries but the observation preset has {dim}")]
     ObservationDim {
         /// Entries given.
         got: usize,
         /// The preset's dimension.
         dim: usize,
+    },
+    /// The batch already holds the most time-limit cut-offs a header can
+    /// carry (the config's check makes this unreachable for its episodes).
+    #[error(
+        "the batch already holds {max} time-limit cut-offs, the most a batch header carries: \
+         publish it and begin another, or use longer episodes (episode.time_limit_s)"
+    )]
+    TooManyTruncations {
+        /// [`MAX_TRUNCATIONS_PER_BATCH`](super::MAX_TRUNCATIONS_PER_BATCH).
+        max: usize,
     },
 }
 

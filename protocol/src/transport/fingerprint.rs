@@ -8,10 +8,11 @@ use crate::config::{ObservationPreset, ACTION_DIM, MAX_OBSERVATION_DIM};
 
 use super::messages::{
     BatchHeader, ControlMessage, EpisodeStats, EvalResult, NormaliserStats, Transition, WeightsHeader,
+    MAX_TRUNCATIONS_PER_BATCH,
 };
 
 /// Bumped by hand when a field's meaning changes without its layout changing.
-pub const PROTOCOL_VERSION: u64 = 2;
+pub const PROTOCOL_VERSION: u64 = 3;
 
 /// The fingerprint of this build's message layouts for `preset`.
 pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
@@ -19,6 +20,7 @@ pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
     h.u64(PROTOCOL_VERSION);
     h.u64(MAX_OBSERVATION_DIM as u64);
     h.u64(ACTION_DIM as u64);
+    h.u64(MAX_TRUNCATIONS_PER_BATCH as u64);
     h.bytes(preset.name().as_bytes());
     h.u64(preset.dim() as u64);
     macro_rules! layout {
@@ -29,10 +31,10 @@ pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
             $( h.bytes(stringify!($field).as_bytes()); h.u64(offset_of!($t, $field) as u64); )*
         };
     }
-    layout!(Transition; observation, next_observation, action, log_prob, reward, terminal, truncated, reserved);
+    layout!(Transition; observation, action, log_prob, reward, terminal, truncated, reserved);
     layout!(EpisodeStats; episodes, successes, return_sum, length_sum_steps);
-    layout!(BatchHeader; fingerprint, actor_id, observation_dim, sequence, policy_version, transitions, reserved,
-        episodes, final_observation, loan_time_ns);
+    layout!(BatchHeader; fingerprint, actor_id, observation_dim, sequence, policy_version, transitions, truncations,
+        episodes, final_observation, loan_time_ns, truncated_next_observations);
     layout!(NormaliserStats; count, mean, var);
     layout!(WeightsHeader; fingerprint, policy_version, weight_layout, weight_count, normaliser, loan_time_ns);
     layout!(ControlMessage; fingerprint, sequence, kind, actor_id, policy_version, count, request_id, first_episode);
@@ -86,9 +88,13 @@ mod tests {
     fn layouts_have_no_implicit_padding() {
         // Every byte of a message is a named field: nothing uninitialised
         // crosses the process boundary.
-        assert_eq!(size_of::<Transition>(), 4 * (2 * MAX_OBSERVATION_DIM + ACTION_DIM + 2) + 4);
+        assert_eq!(size_of::<Transition>(), 4 * (MAX_OBSERVATION_DIM + ACTION_DIM + 2) + 4);
+        assert_eq!(size_of::<Transition>(), 84);
         assert_eq!(size_of::<EpisodeStats>(), 24);
-        assert_eq!(size_of::<BatchHeader>(), 40 + 24 + 4 * MAX_OBSERVATION_DIM + 8);
+        assert_eq!(
+            size_of::<BatchHeader>(),
+            40 + 24 + 4 * MAX_OBSERVATION_DIM + 8 + 4 * MAX_OBSERVATION_DIM * MAX_TRUNCATIONS_PER_BATCH
+        );
         assert_eq!(size_of::<NormaliserStats>(), 8 + 8 * MAX_OBSERVATION_DIM);
         assert_eq!(size_of::<WeightsHeader>(), 32 + size_of::<NormaliserStats>() + 8);
         assert_eq!(size_of::<ControlMessage>(), 56);

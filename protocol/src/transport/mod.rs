@@ -109,6 +109,7 @@ pub use fingerprint::{protocol_fingerprint, PROTOCOL_VERSION};
 pub use learner::{LearnerPort, LearnerStats, ReceivedBatch};
 pub use messages::{
     BatchHeader, ControlKind, ControlMessage, EpisodeStats, EvalResult, NormaliserStats, Transition, WeightsHeader,
+    MAX_TRUNCATIONS_PER_BATCH,
 };
 pub use node::RunId;
 pub use wait::Wake;

@@ -7,7 +7,7 @@ use core::mem::MaybeUninit;
 
 use crate::config::MAX_OBSERVATION_DIM;
 
-use super::messages::{BatchHeader, Transition, WeightsHeader};
+use super::messages::{BatchHeader, Transition, WeightsHeader, MAX_TRUNCATIONS_PER_BATCH};
 
 /// Why a message was rejected, for counting (one metric per kind).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -22,7 +22,8 @@ pub enum RejectKind {
     NotFinite,
     /// |action| above `transport.max_abs_action`.
     ActionRange,
-    /// Flags not 0/1, both set, reserved bytes or unused observation entries not zero.
+    /// Flags not 0/1, both set, reserved bytes or unused observation entries
+    /// not zero, or the truncations and their next observations disagree.
     Malformed,
     /// The episode statistics disagree with the transitions.
     EpisodeStats,
@@ -175,23 +176,38 @@ pub fn check_batch(
     if n == 0 || n > slice.len() {
         return Err(Reject::new(K::Size, format!("header says {n} transitions in a slice of {}", slice.len())));
     }
-    if header.reserved != 0 {
-        return Err(Reject::new(K::Malformed, "header's reserved field is not zero"));
+    let truncations = header.truncations as usize;
+    if truncations > MAX_TRUNCATIONS_PER_BATCH {
+        return Err(Reject::new(
+            K::Malformed,
+            format!("header says {truncations} truncations, a header holds at most {MAX_TRUNCATIONS_PER_BATCH}"),
+        ));
     }
     check_policy_version(header.policy_version, rules.max_policy_lag, current_version)?;
     let dim = rules.observation_dim;
     check_observation(&header.final_observation, dim).map_err(|e| e.at("final_observation"))?;
+    let (used_table, unused_table) = header.truncated_next_observations.split_at(truncations);
+    for (k, obs) in used_table.iter().enumerate() {
+        check_observation(obs, dim).map_err(|e| e.at(&format!("truncated_next_observations[{k}]")))?;
+    }
+    if unused_table.iter().flatten().any(|v| *v != 0.0) {
+        return Err(Reject::new(
+            K::Malformed,
+            format!("truncated_next_observations is set beyond the {truncations} truncations"),
+        ));
+    }
     let used = &slice[..n];
     if used.iter().all(|t| transition_ok(t, dim, rules.max_abs_action)) {
-        // The fast path: every transition is fine; only the episode count is left.
-        let flagged = used.iter().map(|t| u32::from(t.ends_episode())).sum();
+        // The fast path: every transition is fine; only the counts are left.
+        let (flagged, truncated) =
+            used.iter().fold((0, 0), |(f, t), x| (f + u32::from(x.ends_episode()), t + u32::from(x.truncated)));
+        check_truncations(header, truncated)?;
         return check_episodes(header, flagged);
     }
     // Something is wrong: find the first fault and say what it is.
-    let mut flagged = 0u32;
+    let (mut flagged, mut truncated) = (0u32, 0u32);
     for (i, t) in used.iter().enumerate() {
         check_observation(&t.observation, dim).map_err(|e| e.at(&format!("transition {i}: observation")))?;
-        check_observation(&t.next_observation, dim).map_err(|e| e.at(&format!("transition {i}: next_observation")))?;
         if !t.log_prob.is_finite() || !t.reward.is_finite() || !t.action.iter().all(|a| a.is_finite()) {
             return Err(Reject::new(K::NotFinite, format!("transition {i}: action, log_prob or reward is not finite")));
         }
@@ -207,15 +223,25 @@ pub fn check_batch(
                 format!("transition {i}: terminal {} truncated {} reserved {:?}", t.terminal, t.truncated, t.reserved),
             ));
         }
-        if t.truncated == 0 && t.next_observation.iter().any(|v| *v != 0.0) {
-            return Err(Reject::new(
-                K::Malformed,
-                format!("transition {i}: next_observation set on a non-truncated step"),
-            ));
-        }
         flagged += u32::from(t.ends_episode());
+        truncated += u32::from(t.truncated);
     }
+    check_truncations(header, truncated)?;
     check_episodes(header, flagged)
+}
+
+/// The header's truncation count against the `truncated` transitions.
+fn check_truncations(header: &BatchHeader, truncated: u32) -> Result<(), Reject> {
+    if header.truncations != truncated {
+        return Err(Reject::new(
+            RejectKind::Malformed,
+            format!(
+                "{truncated} transitions are truncated but the header carries {} next observations",
+                header.truncations
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The episode statistics against the `flagged` transitions that end an episode.
@@ -342,10 +368,8 @@ pub fn copy_finite(dst: &mut [MaybeUninit<f32>], src: &[f32]) -> bool {
 #[inline]
 fn transition_ok(t: &Transition, dim: usize, max_abs_action: f32) -> bool {
     let mut ok = true;
-    for (i, (o, n)) in t.observation.iter().zip(&t.next_observation).enumerate() {
-        ok &= finite(*o) & finite(*n);
-        ok &= (i < dim) | ((*o == 0.0) & (*n == 0.0));
-        ok &= (t.truncated == 1) | (*n == 0.0);
+    for (i, o) in t.observation.iter().enumerate() {
+        ok &= finite(*o) & ((i < dim) | (*o == 0.0));
     }
     for a in t.action {
         ok &= finite(a) & (a.abs() <= max_abs_action);
@@ -401,7 +425,8 @@ mod tests {
             t.reward = -1.0;
         }
         slice[1].truncated = 1;
-        slice[1].next_observation[0] = 2.5;
+        header.truncations = 1;
+        header.truncated_next_observations[0][0] = 2.5;
         header.episodes.record(-2.0, 2, false);
         (header, slice)
     }
@@ -446,6 +471,27 @@ mod tests {
         let mut bad = s.clone();
         bad[3].terminal = 1;
         assert_eq!(kind(&h, &bad, Some(3)), RejectKind::EpisodeStats);
+    }
+
+    #[test]
+    fn the_truncations_table_must_match_the_truncated_transitions() {
+        let (h, s) = good();
+        // More or fewer next observations than truncated transitions.
+        assert_eq!(kind(&BatchHeader { truncations: 2, ..h }, &s, Some(3)), RejectKind::Malformed);
+        assert_eq!(kind(&BatchHeader { truncations: 0, ..h }, &s, Some(3)), RejectKind::Malformed);
+        let too_many = MAX_TRUNCATIONS_PER_BATCH as u32 + 1;
+        assert_eq!(kind(&BatchHeader { truncations: too_many, ..h }, &s, Some(3)), RejectKind::Malformed);
+        // An entry in use must be a valid observation.
+        let mut bad = h;
+        bad.truncated_next_observations[0][0] = f32::NAN;
+        assert_eq!(kind(&bad, &s, Some(3)), RejectKind::NotFinite);
+        let mut bad = h;
+        bad.truncated_next_observations[0][1] = 1.0;
+        assert_eq!(kind(&bad, &s, Some(3)), RejectKind::Malformed);
+        // Entries not in use are zero.
+        let mut bad = h;
+        bad.truncated_next_observations[1][0] = 1.0;
+        assert_eq!(kind(&bad, &s, Some(3)), RejectKind::Malformed);
     }
 
     #[test]

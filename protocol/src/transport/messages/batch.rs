@@ -5,15 +5,18 @@
 //! A batch is one rollout fragment of one actor: consecutive control steps,
 //! possibly spanning several episodes. GAE needs V(s) after the last step
 //! of every piece of an episode that did not end in a terminal state:
-//! - a step cut off by the time limit (`truncated = 1`) carries the
-//!   observation it led to in [`Transition::next_observation`] (the next
-//!   transition already starts the new episode);
+//! - a step cut off by the time limit (`truncated = 1`) has the observation
+//!   it led to in the header, [`BatchHeader::truncated_next_observations`]:
+//!   entry k for the batch's k-th truncated step (the next transition
+//!   already starts the new episode). Cut-offs are rare (one per episode at
+//!   most), so the header holds them instead of every transition carrying
+//!   a mostly empty observation: a transition is 84 bytes, not 148;
 //! - the fragment's last step, if neither terminal nor truncated, continues
 //!   in the actor's next batch: the observation it led to is
 //!   [`BatchHeader::final_observation`];
 //! - a terminal step (`terminal = 1`) bootstraps from 0.
 //!
-//! Everywhere else `next_observation` is all zeros. Observations are the
+//! Unused entries of `truncated_next_observations` are zero. Observations are the
 //! environment's scaled observation (`[observation]` scales), before the
 //! learner's running normaliser; entries at and above
 //! [`BatchHeader::observation_dim`] are zero.
@@ -31,9 +34,6 @@ pub struct Transition {
     /// The observation the action was chosen from; entries from the preset's
     /// dimension on are zero.
     pub observation: [f32; MAX_OBSERVATION_DIM],
-    /// The observation this step led to, only when `truncated = 1`;
-    /// otherwise zeros (see the module docs).
-    pub next_observation: [f32; MAX_OBSERVATION_DIM],
     /// The policy's unclipped Gaussian sample (v_y, ω) in policy units; the
     /// environment clipped it before use.
     pub action: [f32; ACTION_DIM],
@@ -45,6 +45,7 @@ pub struct Transition {
     /// 1 if the episode ended in a terminal state here (success, fall), else 0.
     pub terminal: u8,
     /// 1 if the time limit cut the episode off here, else 0; never both.
+    /// The observation the step led to is in the header (see the module docs).
     pub truncated: u8,
     /// Zero; keeps the layout free of implicit padding.
     pub reserved: [u8; 2],
@@ -54,7 +55,6 @@ impl Transition {
     /// All zeros.
     pub const ZERO: Self = Self {
         observation: [0.0; MAX_OBSERVATION_DIM],
-        next_observation: [0.0; MAX_OBSERVATION_DIM],
         action: [0.0; ACTION_DIM],
         log_prob: 0.0,
         reward: 0.0,
@@ -115,8 +115,9 @@ pub struct BatchHeader {
     pub policy_version: u64,
     /// Transitions in use at the start of the slice.
     pub transitions: u32,
-    /// Zero; keeps the layout free of implicit padding.
-    pub reserved: u32,
+    /// Transitions with `truncated = 1`: the entries of
+    /// [`truncated_next_observations`](Self::truncated_next_observations) in use.
+    pub truncations: u32,
     /// The episodes that ended in the batch.
     pub episodes: EpisodeStats,
     /// The observation after the fragment's last step (see the module docs).
@@ -124,4 +125,12 @@ pub struct BatchHeader {
     /// Writer's monotonic clock (`CLOCK_MONOTONIC`, ns) at loan time; only
     /// for latency measurements, 0 when unused.
     pub loan_time_ns: u64,
+    /// Entry k: the observation the batch's k-th truncated transition led
+    /// to (see the module docs); entries from `truncations` on are zero.
+    pub truncated_next_observations: [[f32; MAX_OBSERVATION_DIM]; MAX_TRUNCATIONS_PER_BATCH],
 }
+
+/// Time-limit cut-offs one batch can carry. The config is refused if a
+/// batch of `transport.transitions_per_batch` steps could hold more
+/// (episodes shorter than about `transitions_per_batch / 16` steps).
+pub const MAX_TRUNCATIONS_PER_BATCH: usize = 16;

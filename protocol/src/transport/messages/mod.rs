@@ -7,6 +7,6 @@ mod batch;
 mod control;
 mod weights;
 
-pub use batch::{BatchHeader, EpisodeStats, Transition};
+pub use batch::{BatchHeader, EpisodeStats, Transition, MAX_TRUNCATIONS_PER_BATCH};
 pub use control::{ControlKind, ControlMessage, EvalResult};
 pub use weights::{NormaliserStats, WeightsHeader};
