@@ -17,7 +17,7 @@ bin="${CARGO_TARGET_DIR:-target}/release"
 declare -A group_lines=(
   [sim]="physics_step_us control_step_us env_steps_per_s"
   [ppo]="ppo_iteration_ms ppo_samples_per_s"
-  [ipc]="ipc_batch_latency_us_p50 ipc_batch_latency_us_p99 uds_batch_latency_us_p50 ipc_weights_1mib_us_p50 uds_weights_1mib_us_p50"
+  [ipc]="ipc_batch_latency_us_p50 ipc_batch_latency_us_p99 uds_batch_latency_us_p50 wakeup_floor_us_p50 ipc_weights_1mib_us_p50 uds_weights_1mib_us_p50"
   [train]="train_env_steps_per_s"
 )
 group_order=(sim ppo ipc train)

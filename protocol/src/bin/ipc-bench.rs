@@ -80,14 +80,31 @@ enum Role {
     UdsWeightsLearner { socket: PathBuf },
     /// (internal) socket weights subscriber.
     UdsWeightsActor { socket: PathBuf },
+    /// (internal) receiver of the wake-up floor measurement.
+    WakeFloorLearner { socket: PathBuf },
+    /// (internal) sender of the wake-up floor measurement.
+    WakeFloorActor { socket: PathBuf },
 }
 
 /// What a measuring child prints last: latencies, and for weights the
-/// version each belongs to.
+/// version each belongs to; `parts`: named per-batch diagnostics (ns),
+/// indexed like the batches, for where the time goes.
 #[derive(Serialize, Deserialize)]
 struct Measured {
     versions: Vec<u64>,
     latencies_ns: Vec<u64>,
+    #[serde(default)]
+    parts: std::collections::BTreeMap<String, Vec<u64>>,
+}
+
+impl Measured {
+    fn new(versions: Vec<u64>, latencies_ns: Vec<u64>) -> Self {
+        Self { versions, latencies_ns, parts: Default::default() }
+    }
+
+    fn part(&self, name: &str) -> Result<&[u64]> {
+        self.parts.get(name).map(Vec::as_slice).with_context(|| format!("no {name:?} in a result line"))
+    }
 }
 
 #[derive(Serialize, Deserialize)]
@@ -129,6 +146,8 @@ fn run_role(role: Role, config: &Config) -> Result<()> {
         Role::IpcWeightsActor { run, actor_id } => ipc_weights_actor(config, &RunId::new(&run)?, actor_id),
         Role::UdsWeightsLearner { socket } => uds_weights_learner(config, &socket),
         Role::UdsWeightsActor { socket } => uds_weights_actor(config, &socket),
+        Role::WakeFloorLearner { socket } => wake_floor_learner(&socket),
+        Role::WakeFloorActor { socket } => wake_floor_actor(&socket),
     }
 }
 
@@ -230,20 +249,18 @@ fn measure(config_path: &Path, dir: &Path, runs: &[RunId; 2]) -> Result<()> {
     let run = runs[0].to_string();
     let mut learner = Peer::start(config_path, &["ipc-batch-learner", &run])?;
     learner.expect("ready")?;
-    let actor = Peer::start(config_path, &["ipc-batch-actor", &run])?;
+    let mut actor = Peer::start(config_path, &["ipc-batch-actor", &run])?;
     let ipc_batch = learner.measured()?;
+    let ipc_batch_actor = actor.measured()?;
     actor.finish()?;
     learner.finish()?;
+    print_batch_parts(&ipc_batch, &ipc_batch_actor)?;
 
     // Batches over a Unix socket.
-    let socket = dir.join("batch.sock");
-    let socket_arg = socket.to_str().context("socket path is not UTF-8")?;
-    let mut learner = Peer::start(config_path, &["uds-batch-learner", socket_arg])?;
-    learner.expect("ready")?;
-    let actor = Peer::start(config_path, &["uds-batch-actor", socket_arg])?;
-    let uds_batch = learner.measured()?;
-    actor.finish()?;
-    learner.finish()?;
+    let uds_batch = socket_pair(config_path, &dir.join("batch.sock"), ["uds-batch-learner", "uds-batch-actor"])?;
+
+    // The kernel's wake-up alone, under both batch paths.
+    let wake_floor = socket_pair(config_path, &dir.join("wake.sock"), ["wake-floor-learner", "wake-floor-actor"])?;
 
     // Weights over iceoryx2.
     let run = runs[1].to_string();
@@ -288,9 +305,23 @@ fn measure(config_path: &Path, dir: &Path, runs: &[RunId; 2]) -> Result<()> {
     emit("ipc_batch_latency_us_p50", percentile_us(&ipc_batch.latencies_ns, 0.50));
     emit("ipc_batch_latency_us_p99", percentile_us(&ipc_batch.latencies_ns, 0.99));
     emit("uds_batch_latency_us_p50", percentile_us(&uds_batch.latencies_ns, 0.50));
+    emit("wakeup_floor_us_p50", percentile_us(&wake_floor.latencies_ns, 0.50));
     emit("ipc_weights_1mib_us_p50", percentile_us(&ipc_w, 0.50));
     emit("uds_weights_1mib_us_p50", percentile_us(&uds_w, 0.50));
     Ok(())
+}
+
+/// Runs a receiving and a sending role on the socket `socket`; returns
+/// what the receiver measured.
+fn socket_pair(config_path: &Path, socket: &Path, [receiver, sender]: [&str; 2]) -> Result<Measured> {
+    let socket_arg = socket.to_str().context("socket path is not UTF-8")?;
+    let mut learner = Peer::start(config_path, &[receiver, socket_arg])?;
+    learner.expect("ready")?;
+    let actor = Peer::start(config_path, &[sender, socket_arg])?;
+    let measured = learner.measured()?;
+    actor.finish()?;
+    learner.finish()?;
+    Ok(measured)
 }
 
 /// For every version all subscribers received, the latest arrival.
@@ -360,29 +391,57 @@ fn ipc_batch_learner(config: &Config, run: &RunId) -> Result<()> {
     port.publish_weights(1, 0, &NormaliserStats::default(), &[0.0; 16])?;
     say("ready");
     let mut latencies = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
-    // Diagnostics: from the wake-up to holding the checked batch.
-    let mut after_wake_ns = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
-    let mut woke_at = None;
+    // Diagnostics per batch: when the learner woke for it (0: it was
+    // already there) and when it held it, checked (CLOCK_MONOTONIC, ns).
+    let (mut awake, mut holding) = (Vec::new(), Vec::new());
+    let mut woke_at = 0;
     while latencies.len() < BATCHES + WARMUP_BATCHES {
         if let Some(batch) = port.receive()? {
             latencies.push(batch.age_ns());
-            if let Some(t) = woke_at.take() {
-                after_wake_ns.push(monotonic_ns() - t);
-            }
+            holding.push(monotonic_ns());
+            awake.push(std::mem::take(&mut woke_at));
             continue;
         }
         if port.wait(PEER_TIMEOUT)? != Wake::Events {
             bail!("no batch for {PEER_TIMEOUT:?} after {} batches", latencies.len());
         }
-        woke_at = Some(monotonic_ns());
+        woke_at = monotonic_ns();
     }
-    eprintln!(
-        "ipc-bench: iceoryx2 batch, learner side after the wake-up (receive, check): p50 {:.2} us",
-        percentile_us(&after_wake_ns, 0.5)
-    );
     ensure!(port.stats().rejected.total() == 0 && port.stats().lost == 0, "batches were lost or rejected");
     port.send_stop()?;
-    report(&Measured { versions: vec![], latencies_ns: latencies[WARMUP_BATCHES..].to_vec() })
+    let mut m = Measured::new(vec![], latencies[WARMUP_BATCHES..].to_vec());
+    m.parts.insert("awake".into(), awake[WARMUP_BATCHES..].to_vec());
+    m.parts.insert("holding".into(), holding[WARMUP_BATCHES..].to_vec());
+    report(&m)
+}
+
+/// Where the iceoryx2 batch latency goes (stderr): the actor's loan and
+/// writes, its publish until the learner is awake (header, send, notify,
+/// the kernel's wake-up, the WaitSet), and the learner's receive and check.
+fn print_batch_parts(learner: &Measured, actor: &Measured) -> Result<()> {
+    let (awake, holding) = (learner.part("awake")?, learner.part("holding")?);
+    let (written, published) = (actor.part("written")?, actor.part("publish_start")?);
+    ensure!(awake.len() == written.len(), "learner and actor measured different numbers of batches");
+    let mut to_awake = Vec::new();
+    let mut to_holding = Vec::new();
+    for i in 0..awake.len() {
+        // Batches found without a wake-up have no wake-up to split.
+        if awake[i] > published[i] {
+            to_awake.push(awake[i] - published[i]);
+            to_holding.push(holding[i] - awake[i]);
+        }
+    }
+    ensure!(!to_awake.is_empty(), "no batch woke the learner");
+    eprintln!(
+        "ipc-bench: iceoryx2 batch, p50 of each part: loan and write {:.2} us; publish until the learner is awake \
+         (header, send, notify, kernel wake-up, WaitSet) {:.2} us; receive and check {:.2} us ({} of {} batches woke it)",
+        percentile_us(written, 0.5),
+        percentile_us(&to_awake, 0.5),
+        percentile_us(&to_holding, 0.5),
+        to_awake.len(),
+        awake.len()
+    );
+    Ok(())
 }
 
 fn ipc_batch_actor(config: &Config, run: &RunId) -> Result<()> {
@@ -391,8 +450,8 @@ fn ipc_batch_actor(config: &Config, run: &RunId) -> Result<()> {
     let steps = steps(config);
     let dim = config.observation.preset.dim();
     let final_observation = vec![0.5; dim];
-    let mut write_ns = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
-    let mut publish_ns = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    // Diagnostics per batch: loan and writes (ns), and when publish began.
+    let (mut written, mut publish_start) = (Vec::new(), Vec::new());
     for _ in 0..BATCHES + WARMUP_BATCHES {
         let t0 = monotonic_ns();
         let mut batch = port.begin_batch(version)?;
@@ -401,16 +460,15 @@ fn ipc_batch_actor(config: &Config, run: &RunId) -> Result<()> {
         }
         let t1 = monotonic_ns();
         batch.publish(&final_observation)?;
-        write_ns.push(t1 - t0);
-        publish_ns.push(monotonic_ns() - t1);
+        written.push(t1 - t0);
+        publish_start.push(t1);
         std::thread::sleep(BATCH_PAUSE);
     }
-    eprintln!(
-        "ipc-bench: iceoryx2 batch, actor side: loan and write p50 {:.2} us, publish (header, send, notify) p50 {:.2} us",
-        percentile_us(&write_ns[WARMUP_BATCHES..], 0.5),
-        percentile_us(&publish_ns[WARMUP_BATCHES..], 0.5)
-    );
-    wait_for_stop(&mut port)
+    wait_for_stop(&mut port)?;
+    let mut m = Measured::new(vec![], vec![]);
+    m.parts.insert("written".into(), written[WARMUP_BATCHES..].to_vec());
+    m.parts.insert("publish_start".into(), publish_start[WARMUP_BATCHES..].to_vec());
+    report(&m)
 }
 
 fn wait_for_weights(port: &mut ActorPort) -> Result<u64> {
@@ -485,7 +543,7 @@ fn uds_batch_learner(config: &Config, socket: &Path) -> Result<()> {
         latencies.push(monotonic_ns() - batch.header.loan_time_ns);
     }
     ensure!(latencies.len() == BATCHES + WARMUP_BATCHES, "only {} batches arrived", latencies.len());
-    report(&Measured { versions: vec![], latencies_ns: latencies[WARMUP_BATCHES..].to_vec() })
+    report(&Measured::new(vec![], latencies[WARMUP_BATCHES..].to_vec()))
 }
 
 fn uds_batch_actor(config: &Config, socket: &Path) -> Result<()> {
@@ -529,6 +587,36 @@ fn uds_batch_actor(config: &Config, socket: &Path) -> Result<()> {
     Ok(())
 }
 
+// ---------------------------------------------------------------- wake-up floor
+
+/// The receiver sleeps in a blocking `recv` on a Unix datagram socket; the
+/// sender sends its clock (8 bytes) every [`BATCH_PAUSE`]: the kernel's
+/// cross-process wake-up with no payload and no library, which both batch
+/// paths pay once per batch.
+fn wake_floor_learner(socket: &Path) -> Result<()> {
+    let receiver = std::os::unix::net::UnixDatagram::bind(socket)?;
+    receiver.set_read_timeout(Some(PEER_TIMEOUT))?;
+    say("ready");
+    let mut latencies = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    let mut sent = [0u8; 8];
+    while latencies.len() < BATCHES + WARMUP_BATCHES {
+        let n = receiver.recv(&mut sent).context("no wake-up within the peer timeout")?;
+        ensure!(n == 8, "a wake-up datagram of {n} bytes");
+        latencies.push(monotonic_ns().saturating_sub(u64::from_le_bytes(sent)));
+    }
+    report(&Measured::new(vec![], latencies[WARMUP_BATCHES..].to_vec()))
+}
+
+fn wake_floor_actor(socket: &Path) -> Result<()> {
+    let sender = std::os::unix::net::UnixDatagram::unbound()?;
+    sender.connect(socket)?;
+    for _ in 0..BATCHES + WARMUP_BATCHES {
+        sender.send(&monotonic_ns().to_le_bytes())?;
+        std::thread::sleep(BATCH_PAUSE);
+    }
+    Ok(())
+}
+
 // ---------------------------------------------------------------- weights
 
 fn weights(version: u64) -> Vec<f32> {
@@ -567,7 +655,7 @@ fn ipc_weights_actor(config: &Config, run: &RunId, actor_id: u32) -> Result<()> 
     let mut port = ActorPort::connect(config, run, actor_id)?;
     wait_for_weights(&mut port)?;
     say("ready");
-    let mut m = Measured { versions: vec![], latencies_ns: vec![] };
+    let mut m = Measured::new(vec![], vec![]);
     loop {
         if let Some(w) = port.latest_weights()? {
             let latency = monotonic_ns() - w.header().loan_time_ns;
@@ -617,7 +705,7 @@ fn uds_weights_actor(config: &Config, socket: &Path) -> Result<()> {
     let mut stream = UnixStream::connect(socket)?;
     stream.set_read_timeout(Some(PEER_TIMEOUT))?;
     let mut buf = Vec::new();
-    let mut m = Measured { versions: vec![], latencies_ns: vec![] };
+    let mut m = Measured::new(vec![], vec![]);
     while read_frame(&mut stream, &mut buf)? {
         let w: WireWeights = postcard::from_bytes(&buf)?;
         if let Err(reject) =
