@@ -520,9 +520,7 @@ impl BatchWriter<'_> {
             return Err(WriteBatchError::Full { capacity: self.capacity() });
         }
         let dim = self.port.contract.observation_dim;
-        if observation.len() != dim {
-            return Err(WriteBatchError::ObservationDim { got: observation.len(), dim });
-        }
+        check_dim(observation, dim)?;
         let (mut terminal, mut truncated) = (0, 0);
         match end {
             StepEnd::Continues => {}
@@ -615,10 +613,16 @@ impl BatchWriter<'_> {
 
 /// `values` (the preset's dimension) padded with zeros.
 fn pad(values: &[f32], dim: usize) -> Result<[f32; MAX_OBSERVATION_DIM], WriteBatchError> {
-    if values.len() != dim {
-        return Err(WriteBatchError::ObservationDim { got: values.len(), dim });
-    }
+    check_dim(values, dim)?;
     let mut out = [0.0; MAX_OBSERVATION_DIM];
     out[..dim].copy_from_slice(values);
     Ok(out)
+}
+
+/// An observation must have the preset's dimension.
+fn check_dim(values: &[f32], dim: usize) -> Result<(), WriteBatchError> {
+    if values.len() != dim {
+        return Err(WriteBatchError::ObservationDim { got: values.len(), dim });
+    }
+    Ok(())
 }
