@@ -6,7 +6,7 @@ use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use grasp_protocol::config::{Config, PhysicsConfig};
 
-use crate::robot::{merge_fixed_link, RobotDescription, END_EFFECTOR_LINK, FLANGE_LINK, NUM_JOINTS};
+use crate::robot::{merge_fixed_link, merge_fixed_links, RobotDescription, END_EFFECTOR_LINK, FLANGE_LINK, NUM_JOINTS};
 
 /// Building the scene failed.
 #[derive(Debug, thiserror::Error)]
@@ -113,7 +113,8 @@ impl SceneTemplate {
             collider_blueprint: ColliderBuilder::default()
                 .density(0.0)
                 .friction(scene.end_effector_friction as Real)
-                .friction_combine_rule(CoefficientCombineRule::Min),
+                .friction_combine_rule(CoefficientCombineRule::Min)
+                .collision_groups(ARM_GROUPS),
             ..UrdfLoaderOptions::default()
         };
         // One rigid body for the flange and the end effector fixed to it.
@@ -121,6 +122,9 @@ impl SceneTemplate {
             path: robot.path.clone(),
             message: format!("`{END_EFFECTOR_LINK}` must be attached to `{FLANGE_LINK}` by a fixed joint"),
         })?;
+        // Every other fixed link too (the massless tool point): each would be
+        // a multibody link of its own, with no degree of freedom.
+        let physics_urdf = merge_fixed_links(physics_urdf);
         let urdf_robot = UrdfRobot::from_robot(&physics_urdf, options, std::path::Path::new("."));
         let link_names: Vec<String> =
             urdf_robot.links.iter().map(|l| physics_urdf.links[l.urdf_link_index].name.clone()).collect();
@@ -195,6 +199,12 @@ impl SceneTemplate {
         })
     }
 }
+
+/// The arm's shapes touch the desk and the cuboid, never each other: the
+/// broad phase then never pairs two links (the multibody's self-contacts are
+/// off, so such pairs only cost time).
+const ARM_GROUPS: InteractionGroups =
+    InteractionGroups::new(Group::GROUP_1, Group::GROUP_1.complement(), InteractionTestMode::And);
 
 /// rapier's contact softness (a spring-damper that pushes overlapping shapes
 /// apart) from `[physics]`.
