@@ -4,7 +4,8 @@
 //!   [--render FILE.gif]` prints one JSON object: episodes, successes, success_rate, mean_return, mean_length, the
 //!   sums they come from and how the episodes ended (`grasp_protocol::evaluation::EvaluationTotals`);
 //!   `--render` draws the episodes, one after another, as an animated GIF (`grasp_actor::render`).
-//! - `actor bench --config FILE` prints the simulation's benchmark lines.
+//! - `actor bench --config FILE [--seconds S] [--hold-state FILE.json]` prints the simulation's benchmark
+//!   lines; `--hold-state` also writes the state they are measured in (`grasp_actor::bench::HoldState`).
 //! - `actor run --config FILE --run-id ID --actor-id N [--seed S] [--log-format json]`
 //!   joins training run ID as actor N (see `grasp_actor::run`), and prints
 //!   a JSON report when it ends.
@@ -137,6 +138,12 @@ enum Command {
         /// Seconds spent measuring each line.
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
+        /// Writes the state the lines are measured in (the cuboid held in the
+        /// collar: joint angles and speeds, the cuboid's and the end
+        /// effector's world poses and velocities) to this file as one JSON
+        /// object, when measuring starts; deploy/peer/mujoco_step.py reads it.
+        #[arg(long)]
+        hold_state: Option<PathBuf>,
     },
 }
 
@@ -318,10 +325,22 @@ fn run(command: Command) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench { config: config_path, seconds } => {
+        Command::Bench { config: config_path, seconds, hold_state } => {
             let config = load_config(&config_path)?;
             let mut env = build_environment(&config, &config_path)?;
-            for line in grasp_actor::bench::run(&mut env, seconds) {
+            // Created now, so a path that cannot be written fails before the search for the held state.
+            let mut hold_file =
+                match &hold_state {
+                    Some(path) => Some(std::io::BufWriter::new(std::fs::File::create(path).map_err(|e| {
+                        BadInput(format!("{}: cannot create the --hold-state file: {e}", path.display()))
+                    })?)),
+                    None => None,
+                };
+            let lines = grasp_actor::bench::run(&mut env, seconds, hold_file.as_mut().map(|f| f as &mut dyn Write))
+                .with_context(|| {
+                    format!("{}: cannot write the held state", hold_state.as_deref().unwrap_or(Path::new("")).display())
+                })?;
+            for line in lines {
                 println!("{}", serde_json::to_string(&line)?);
             }
             Ok(())
