@@ -15,7 +15,7 @@ bin="${CARGO_TARGET_DIR:-target}/release"
 
 # Each group: the lines it prints, and the command that prints them.
 declare -A group_lines=(
-  [sim]="physics_step_us control_step_us env_steps_per_s"
+  [sim]="physics_step_us control_step_us env_steps_per_s mujoco_physics_step_us"
   [ppo]="ppo_iteration_ms ppo_samples_per_s"
   [ipc]="ipc_batch_latency_us_p50 ipc_batch_latency_us_p99 uds_batch_latency_us_p50 wakeup_floor_us_p50 ipc_weights_1mib_us_p50 uds_weights_1mib_us_p50"
   [train]="train_env_steps_per_s"
@@ -24,7 +24,7 @@ declare -A group_lines=(
 group_order=(sim ppo ipc train scale)
 group_command() {
   case "$1" in
-    sim) "$bin/actor" bench --config "$config" ;;
+    sim) sim_bench ;;
     ppo) "$bin/learner" bench --config "$config" ;;
     ipc) "$bin/ipc-bench" ;;
     train) train_bench 2 train_env_steps_per_s ;;
@@ -34,6 +34,24 @@ group_command() {
       "$bin/learner" bench --scaling --config assets/config/robust.toml
       ;;
   esac
+}
+
+# sim_bench: actor bench's lines, then mujoco_physics_step_us: MuJoCo
+# stepping the same scene (deploy/peer/mujoco_step.py, from the same
+# config) from the state actor bench measured in (--hold-state). MuJoCo that
+# cannot be installed fails the line (exit 1), with deploy/peer/mujoco.sh's
+# reason on stderr.
+sim_bench() {
+  local dir site
+  dir="$(mktemp -d)"
+  "$bin/actor" bench --config "$config" --hold-state "$dir/hold.json"
+  if ! site="$(deploy/peer/mujoco.sh)"; then
+    echo "bench.sh: mujoco_physics_step_us: cannot install MuJoCo (deploy/peer/mujoco.sh above says why; it needs python3 3.11 to 3.14 with pip, and PyPI)" >&2
+    rm -rf "$dir"
+    exit 1
+  fi
+  PYTHONPATH="$site" python3 -S deploy/peer/mujoco_step.py --config "$config" --hold-state "$dir/hold.json"
+  rm -rf "$dir"
 }
 
 # train_bench ACTORS NAME: the line NAME (train_env_steps_per_s for 2
