@@ -28,7 +28,7 @@ use grasp_protocol::transport::{ConnectError, RunId};
 use crate::ipc::{IpcSource, IpcStats};
 use crate::metrics::IterationMetrics;
 use crate::plots::FinalEvaluation;
-use crate::rollout::RolloutSource;
+use crate::rollout::{EvaluationStop, RolloutSource};
 use crate::run::{train_until, TrainError};
 use crate::run_dir::{RunDir, RunRecord};
 
@@ -122,6 +122,9 @@ pub struct Progress<'a> {
     pub metrics: &'a IterationMetrics,
     /// The evaluation run after it, if one was due.
     pub evaluation: Option<&'a EvaluationTotals>,
+    /// The episodes that evaluation asked for (`training.eval_episodes`):
+    /// more than it ran when it ended early.
+    pub evaluation_episodes: u64,
     /// `ppo.total_iterations`.
     pub max_iterations: u64,
     /// Wall-clock time since the run started (s).
@@ -184,6 +187,11 @@ pub fn train_distributed(
     let dir = RunDir::new(run_dir);
     let evaluations_path = dir.evaluations();
     let mut time_to_target_s = None;
+    let stop_during_training = if training.eval_stop_once_target_unreachable {
+        EvaluationStop::OnceUnreachable { target_success_rate: training.target_success_rate }
+    } else {
+        EvaluationStop::Never
+    };
     let after_iteration = |learner: &crate::trainer::Learner,
                            m: &IterationMetrics,
                            source: &mut dyn RolloutSource,
@@ -192,8 +200,18 @@ pub fn train_distributed(
         let mut evaluation = None;
         if due {
             let after = |message: String| TrainError::AfterIteration { iteration: m.iteration, message };
-            let e = source.evaluate(&seeds.evaluations).map_err(|e| after(e.to_string()))?;
+            let e = source.evaluate(&seeds.evaluations, stop_during_training).map_err(|e| after(e.to_string()))?;
             let e = e.ok_or_else(|| after("the source cannot evaluate".into()))?;
+            if e.episodes < seeds.evaluations.episodes {
+                tracing::info!(
+                    iteration = m.iteration,
+                    episodes = e.episodes,
+                    of = seeds.evaluations.episodes,
+                    successes = e.successes(),
+                    target = training.target_success_rate,
+                    "evaluation ended early: the target is out of reach"
+                );
+            }
             let record = EvaluationRecord {
                 iteration: m.iteration,
                 env_steps: m.env_steps,
@@ -209,10 +227,14 @@ pub fn train_distributed(
         on_progress(&Progress {
             metrics: m,
             evaluation: evaluation.as_ref(),
+            evaluation_episodes: seeds.evaluations.episodes,
             max_iterations: config.ppo.total_iterations,
             wall_s: start.elapsed().as_secs_f64(),
         });
-        if evaluation.is_some_and(|e| e.success_rate() >= training.target_success_rate) {
+        // Only a whole evaluation can reach the target (one that ended early
+        // could not have).
+        let whole = |e: &EvaluationTotals| e.episodes == seeds.evaluations.episodes;
+        if evaluation.is_some_and(|e| whole(&e) && e.success_rate() >= training.target_success_rate) {
             time_to_target_s = Some(start.elapsed().as_secs_f64());
             tracing::info!(
                 iteration = m.iteration,
@@ -229,7 +251,7 @@ pub fn train_distributed(
             let reason = if time_to_target_s.is_some() { StopReason::TargetReached } else { StopReason::MaxIterations };
             tracing::info!(episodes = training.final_eval_episodes, seeds = ?seeds.final_eval.seeds, "final evaluation");
             let e = source
-                .evaluate(&seeds.final_eval)
+                .evaluate(&seeds.final_eval, EvaluationStop::Never)
                 .map_err(|e| DistributedError::FinalEval(e.to_string()))?
                 .ok_or_else(|| DistributedError::FinalEval("the source cannot evaluate".into()))?;
             let mut tensorboard = summary.tensorboard;

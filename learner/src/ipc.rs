@@ -37,7 +37,9 @@ use grasp_protocol::transport::{
     ConnectError, ControlMessage, EpisodeStats, LearnerPort, NormaliserStats, RunId, Wake,
 };
 
-use crate::rollout::{needs_bootstrap, BatchId, Bootstrap, Fragment, RolloutBatch, RolloutSource, SourceError};
+use crate::rollout::{
+    needs_bootstrap, BatchId, Bootstrap, EvaluationStop, Fragment, RolloutBatch, RolloutSource, SourceError,
+};
 
 /// How long one wait for batches lasts at most; the learner serves its
 /// transport (late joiners, clean-up) at least this often.
@@ -253,6 +255,17 @@ impl IpcSource {
             drop(batch);
             self.pending.push((id, fragment, episodes));
         }
+    }
+
+    /// Asks `actor` for the evaluation `part` with weights `version`;
+    /// returns the request's id.
+    fn send_evaluation_part(&mut self, actor: u32, version: u64, part: &EvaluationRequest) -> Result<u64, SourceError> {
+        let id = self.next_request_id;
+        self.next_request_id += 1;
+        self.port
+            .send_evaluate(actor, id, version, part)
+            .map_err(|e| self.error(format!("cannot send an evaluation request: {e}")))?;
+        Ok(id)
     }
 
     /// The actors alive now (iceoryx2's node list), looked at most every
@@ -478,29 +491,35 @@ impl RolloutSource for IpcSource {
         Ok(out)
     }
 
-    fn evaluate(&mut self, request: &EvaluationRequest) -> Result<Option<EvaluationTotals>, SourceError> {
+    fn evaluate(
+        &mut self,
+        request: &EvaluationRequest,
+        stop: EvaluationStop,
+    ) -> Result<Option<EvaluationTotals>, SourceError> {
         let version = self.current()?;
         let live: Vec<u32> = self.live_actors(true).iter().copied().collect();
         let actors: Vec<u32> = if live.is_empty() { vec![ControlMessage::EVERY_ACTOR] } else { live };
-        // Contiguous ranges of the request, one per actor: the seeds do not
-        // depend on how many actors share the work.
-        let share = request.episodes.div_ceil(actors.len() as u64);
+        // Contiguous parts of the request, handed out in order, one part per
+        // actor at a time and the next to whichever actor answers: the seeds
+        // do not depend on how many actors share the work or who ran what.
+        let part_episodes = self.config.training.eval_part_episodes.max(1);
+        let mut handed_out = 0u64;
+        let mut next_part = || {
+            let count = part_episodes.min(request.episodes - handed_out);
+            let part = (count > 0).then(|| EvaluationRequest {
+                first_episode: request.first_episode + handed_out,
+                episodes: count,
+                ..*request
+            });
+            handed_out += count;
+            part
+        };
         // request id → (the actor asked, its part)
         let mut open: BTreeMap<u64, (u32, EvaluationRequest)> = BTreeMap::new();
-        let mut done = 0u64;
         for &actor in &actors {
-            let count = share.min(request.episodes - done);
-            if count == 0 {
-                break;
-            }
-            let part = EvaluationRequest { first_episode: request.first_episode + done, episodes: count, ..*request };
-            let id = self.next_request_id;
-            self.next_request_id += 1;
-            self.port
-                .send_evaluate(actor, id, version, &part)
-                .map_err(|e| self.error(format!("cannot send an evaluation request: {e}")))?;
+            let Some(part) = next_part() else { break };
+            let id = self.send_evaluation_part(actor, version, &part)?;
             open.insert(id, (actor, part));
-            done += count;
         }
         let retry_after = Duration::from_secs_f64(self.config.training.collect_retry_s);
         let mut last_progress = Instant::now();
@@ -511,6 +530,7 @@ impl RolloutSource for IpcSource {
                 .receive_eval_result()
                 .map_err(|e| self.error(format!("receiving an evaluation result failed: {e}")))?
             {
+                // Parts of an evaluation that ended early arrive late: not asked for now.
                 let Some((_, part)) = open.remove(&r.request_id) else { continue };
                 if r.policy_version != version {
                     tracing::warn!(
@@ -528,6 +548,19 @@ impl RolloutSource for IpcSource {
                 }
                 totals.add(&r.totals);
                 last_progress = Instant::now();
+                if stop.decided(&totals, request.episodes) {
+                    tracing::debug!(
+                        episodes = totals.episodes,
+                        of = request.episodes,
+                        successes = totals.successes(),
+                        "evaluation decided: the target is out of reach"
+                    );
+                    return Ok(Some(totals));
+                }
+                if let Some(more) = next_part() {
+                    let id = self.send_evaluation_part(r.actor_id, version, &more)?;
+                    open.insert(id, (r.actor_id, more));
+                }
             }
             if open.is_empty() {
                 break;

@@ -327,7 +327,14 @@ fn train_ipc(
             .to_string(),
             Progress::Text => {
                 let opt = |v: Option<f64>, prec: usize| v.map_or("-".to_owned(), |v| format!("{v:.prec$}"));
-                let eval = p.evaluation.map_or(String::new(), |e| format!("  eval {:.2}", e.success_rate()));
+                let eval = p.evaluation.map_or(String::new(), |e| {
+                    if e.episodes < p.evaluation_episodes {
+                        let failed = e.episodes - e.successes();
+                        format!("  eval out of reach ({failed} of {} failed, of {})", e.episodes, p.evaluation_episodes)
+                    } else {
+                        format!("  eval {:.2}", e.success_rate())
+                    }
+                });
                 format!(
                     "iteration {}/{}  env_steps {}  success {}  return {}  samples/s {:.0}  lag {:.1}  {:.0} s{eval}",
                     m.iteration,

@@ -242,11 +242,15 @@ struct Series {
 fn progress_chart(root: &Area<'_>, data: &PlotData, kind: Measure, axis: &StepAxis) -> DrawResult {
     let mut series = Vec::new();
     if let Some(last) = data.evaluations.last() {
+        let asked = last.request.episodes;
+        let ended_early = data.evaluations.iter().filter(|e| e.result.episodes < e.request.episodes).count();
+        let early = if ended_early > 0 {
+            format!(" ({ended_early} ended early, out of reach of the target: over the episodes run)")
+        } else {
+            String::new()
+        };
         series.push(Series {
-            label: format!(
-                "evaluation: deterministic policy (the Gaussian's mean), {} episodes each",
-                last.result.episodes
-            ),
+            label: format!("evaluation: deterministic policy (the Gaussian's mean), {asked} episodes each{early}"),
             points: data.evaluations.iter().map(|e| (e.iteration as f64, kind.of_evaluation(&e.result))).collect(),
             color: EVALUATION,
             mark: Mark::MainLine,

@@ -116,6 +116,31 @@ pub struct SourceError {
     pub message: String,
 }
 
+/// When an evaluation may end before all its episodes ran.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EvaluationStop {
+    /// Every episode runs (the final evaluation).
+    Never,
+    /// The evaluation ends once its results so far cannot reach this success
+    /// rate even if every remaining episode succeeds
+    /// ([`EvaluationTotals::can_still_reach`]): "target reached or not" comes
+    /// out as it would with every episode run.
+    OnceUnreachable {
+        /// `training.target_success_rate`.
+        target_success_rate: f64,
+    },
+}
+
+impl EvaluationStop {
+    /// Whether `so_far`, the first episodes of an evaluation of `episodes`, decide it.
+    pub fn decided(&self, so_far: &EvaluationTotals, episodes: u64) -> bool {
+        match *self {
+            Self::Never => false,
+            Self::OnceUnreachable { target_success_rate } => !so_far.can_still_reach(target_success_rate, episodes),
+        }
+    }
+}
+
 /// Where the learner's samples come from.
 pub trait RolloutSource {
     /// A short name for logs and errors.
@@ -126,9 +151,15 @@ pub trait RolloutSource {
     fn collect(&mut self, min_steps: usize) -> Result<RolloutBatch, SourceError>;
     /// Runs `request`'s episodes (a range of a seed set) with the published
     /// policy's mean action and returns their totals; `None` if this source
-    /// cannot evaluate.
-    fn evaluate(&mut self, request: &EvaluationRequest) -> Result<Option<EvaluationTotals>, SourceError> {
-        let _ = request;
+    /// cannot evaluate. With [`EvaluationStop::OnceUnreachable`] it may
+    /// return fewer episodes than asked for, never a set that could still
+    /// have reached the target.
+    fn evaluate(
+        &mut self,
+        request: &EvaluationRequest,
+        stop: EvaluationStop,
+    ) -> Result<Option<EvaluationTotals>, SourceError> {
+        let _ = (request, stop);
         Ok(None)
     }
     /// Called at least every epoch of a PPO update: a source that talks to

@@ -149,6 +149,15 @@ impl EvaluationTotals {
         self.length_sum_steps as f64 / self.episodes.max(1) as f64
     }
 
+    /// Whether these episodes, the first of an evaluation of `episodes`,
+    /// still allow a success rate of `target` at its end: true unless even
+    /// with every remaining episode a success the rate would stay below it.
+    /// The same comparison as `success_rate() >= target` on the whole.
+    pub fn can_still_reach(&self, target: f64, episodes: u64) -> bool {
+        let remaining = episodes.saturating_sub(self.episodes);
+        (self.ends.success + remaining) as f64 / episodes.max(1) as f64 >= target
+    }
+
     /// Whether the end counts add up to the episodes and the sums are finite.
     pub fn is_consistent(&self) -> bool {
         self.ends.total() == self.episodes && self.return_sum.is_finite()
@@ -224,5 +233,45 @@ mod tests {
         let mut bad = serde_json::to_value(whole).unwrap();
         bad["successes"] = 2.into();
         assert!(serde_json::from_value::<EvaluationTotals>(bad).is_err());
+    }
+
+    #[test]
+    fn the_target_is_out_of_reach_exactly_when_the_whole_evaluation_could_not_reach_it() {
+        // 0.98 of 100 allows 2 failures: the third decides.
+        let mut t = EvaluationTotals::default();
+        for _ in 0..50 {
+            t.record(EpisodeOutcome::Success, 1.0, 1);
+        }
+        t.record(EpisodeOutcome::Fell, 0.0, 1);
+        t.record(EpisodeOutcome::TimeLimit, 0.0, 1);
+        assert!(t.can_still_reach(0.98, 100));
+        t.record(EpisodeOutcome::Fell, 0.0, 1);
+        assert!(!t.can_still_reach(0.98, 100));
+        // Brute force: for every way the first k of n episodes can end, "out
+        // of reach" holds exactly when no ending of the rest reaches the target.
+        for n in 1..=12u64 {
+            for target in [0.0, 0.5, 0.7, 0.9, 0.95, 0.98, 1.0, 1.5] {
+                for k in 0..=n {
+                    for successes in 0..=k {
+                        let mut part = EvaluationTotals::default();
+                        for i in 0..k {
+                            let outcome = if i < successes { EpisodeOutcome::Success } else { EpisodeOutcome::Fell };
+                            part.record(outcome, 0.0, 1);
+                        }
+                        let best = (successes + n - k) as f64 / n as f64 >= target;
+                        let any_whole_reaches = (0..=n - k).any(|more| {
+                            let mut whole = part;
+                            for i in 0..n - k {
+                                let o = if i < more { EpisodeOutcome::Success } else { EpisodeOutcome::TimeLimit };
+                                whole.record(o, 0.0, 1);
+                            }
+                            whole.success_rate() >= target
+                        });
+                        assert_eq!(part.can_still_reach(target, n), any_whole_reaches, "n {n} k {k} s {successes}");
+                        assert_eq!(best, any_whole_reaches);
+                    }
+                }
+            }
+        }
     }
 }

@@ -288,3 +288,82 @@ fn one_actor_with_fixed_seeds_gives_the_same_metrics_twice() {
     assert_eq!(first.1, second.1, "evaluations.jsonl must be the same");
     assert_eq!(first.2, second.2, "the final evaluation must be the same");
 }
+
+/// One actor, fixed seeds, the tiny config with `overrides`: metrics.jsonl
+/// without timings, evaluations.jsonl without wall time, and summary.json.
+fn run_with(dir: &Path, name: &str, overrides: &[(&str, &str)]) -> (Vec<Value>, Vec<Value>, Value) {
+    let config = tiny_training_config(dir, overrides);
+    let run = unique_run_id(name);
+    let run_dir = dir.join("run");
+    let l = learner(&config, &run, &run_dir);
+    let a = actor(&config, &run, 0);
+    finish("learner", l);
+    finish("actor", a);
+    let read = |file: &str, drop: &str| -> Vec<Value> {
+        std::fs::read_to_string(run_dir.join(file))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let mut v: Value = serde_json::from_str(l).unwrap();
+                v.as_object_mut().unwrap().remove(drop);
+                v
+            })
+            .collect()
+    };
+    (read("metrics.jsonl", "time"), read("evaluations.jsonl", "wall_s"), summary(&run_dir))
+}
+
+#[test]
+fn an_evaluation_that_cannot_reach_the_target_ends_early_and_the_run_goes_on_as_if_it_had_run_whole() {
+    // 0.9 of 8 episodes allows no failure: the first failed part decides.
+    let common = [
+        ("ppo.total_iterations", "4"),
+        ("training.eval_episodes", "8"),
+        ("training.eval_part_episodes", "2"),
+        ("training.target_success_rate", "0.9"),
+    ];
+    let with = |stop: &'static str| -> Vec<(&'static str, &'static str)> {
+        let mut o = common.to_vec();
+        o.push(("training.eval_stop_once_target_unreachable", stop));
+        o
+    };
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let whole = run_with(a.path(), "evalstop-off", &with("false"));
+    let early = run_with(b.path(), "evalstop-on", &with("true"));
+    assert_eq!(whole.0.len(), 4, "no evaluation of the tiny policy reaches 0.9");
+    assert_eq!(whole.0, early.0, "training must not change: metrics.jsonl");
+    assert_eq!(whole.2["final_eval"], early.2["final_eval"], "the final evaluation always runs whole");
+    assert_eq!(whole.2["final_eval"]["episodes"], 6);
+    assert_eq!(whole.2["stop_reason"], early.2["stop_reason"]);
+    assert_eq!(whole.1.len(), 2);
+    assert_eq!(early.1.len(), 2);
+    for (w, e) in whole.1.iter().zip(&early.1) {
+        assert_eq!(w["iteration"], e["iteration"]);
+        assert_eq!(w["request"], e["request"], "the same episodes were asked for");
+        assert_eq!(w["result"]["episodes"], 8, "without the stop every episode runs: {w}");
+        let ran = e["result"]["episodes"].as_u64().unwrap();
+        let successes = e["result"]["successes"].as_u64().unwrap();
+        assert!(ran < 8 && ran % 2 == 0, "the stop ends the evaluation after a part: {e}");
+        assert!(successes < ran, "it ended because an episode failed: {e}");
+    }
+}
+
+#[test]
+fn with_the_early_stop_on_a_whole_evaluation_still_reaches_the_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let (metrics, evaluations, summary) = run_with(
+        dir.path(),
+        "evalstop-reach",
+        &[
+            ("ppo.total_iterations", "6"),
+            ("training.eval_episodes", "8"),
+            ("training.eval_part_episodes", "3"),
+            ("training.target_success_rate", "0.0"),
+            ("training.eval_stop_once_target_unreachable", "true"),
+        ],
+    );
+    assert_eq!(summary["stop_reason"], "target_reached");
+    assert_eq!(metrics.len(), 2, "the first evaluation (after iteration 2) reaches 0.0");
+    assert_eq!(evaluations.len(), 1);
+    assert_eq!(evaluations[0]["result"]["episodes"], 8, "parts of 3, 3 and 2 make the whole");
+}

@@ -22,6 +22,17 @@ pub struct TrainingConfig {
     pub eval_every_iterations: u64,
     /// Episodes of each evaluation during training, split over the actors.
     pub eval_episodes: u64,
+    /// The learner hands out an evaluation's episodes in parts of at most
+    /// this many, one part per actor at a time, the next part to whichever
+    /// actor answers first: the actors finish together, and an evaluation
+    /// can end between parts.
+    pub eval_part_episodes: u64,
+    /// An evaluation during training ends as soon as its episodes so far
+    /// have failed so often that it cannot reach `target_success_rate` even
+    /// if every remaining episode succeeded: whether the run stops is decided
+    /// exactly as with every episode run, and `evaluations.jsonl` then
+    /// records the episodes that ran. The final evaluation always runs whole.
+    pub eval_stop_once_target_unreachable: bool,
     /// Episodes of the final evaluation written to `summary.json` (the issue asks for at least 200).
     pub final_eval_episodes: u64,
     /// Seed of the evaluation episodes: episode i of every evaluation starts
@@ -50,6 +61,7 @@ impl Validate for TrainingConfig {
         int_in_range(p, "max_policy_lag", self.max_policy_lag, 0, 1_000)?;
         int_in_range(p, "eval_every_iterations", self.eval_every_iterations, 0, 1_000_000)?;
         int_in_range(p, "eval_episodes", self.eval_episodes, 1, 1_000_000)?;
+        int_in_range(p, "eval_part_episodes", self.eval_part_episodes, 1, 1_000_000)?;
         int_in_range(p, "final_eval_episodes", self.final_eval_episodes, 1, 1_000_000)?;
         in_range(p, "target_success_rate", self.target_success_rate, 0.0, 2.0)?;
         in_range(p, "collect_retry_s", self.collect_retry_s, 0.1, 3600.0)?;
