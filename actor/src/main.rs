@@ -31,7 +31,7 @@ use grasp_actor::policy::{LearnedPolicy, Policy, RandomPolicy, ScriptedPolicy, Z
 use grasp_actor::render::Recorder;
 use grasp_actor::run::{ActorRunError, ActorSettings, RunEnd};
 use grasp_actor::trace::TraceWriter;
-use grasp_protocol::config::Config;
+use grasp_protocol::config::{Config, Overrides};
 use grasp_protocol::evaluation::EvaluationRequest;
 use grasp_protocol::logging::{self, LogArgs};
 use grasp_protocol::process::{ExitWithParentError, ProcessArgs};
@@ -80,6 +80,10 @@ enum Command {
         /// control step (`[render]` sets its size).
         #[arg(long)]
         render: Option<PathBuf>,
+        /// Replaces `physics.solver_iterations`: the same episodes with a
+        /// more (or less) converged contact and joint solver.
+        #[arg(long)]
+        solver_iterations: Option<u32>,
     },
     /// The friction sweep: for each μ of `--friction`, `--episodes`
     /// episodes with the cuboid–end-effector pair's friction at μ (the rest
@@ -144,6 +148,9 @@ enum Command {
         /// object, when measuring starts; deploy/peer/mujoco_step.py reads it.
         #[arg(long)]
         hold_state: Option<PathBuf>,
+        /// Replaces `physics.solver_iterations`.
+        #[arg(long)]
+        solver_iterations: Option<u32>,
     },
 }
 
@@ -243,9 +250,21 @@ fn write_render(path: &Path, mut file: std::fs::File, recorder: Recorder, config
 
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Eval { config: config_path, policy, episodes, seed, trace, fixed_scene, render } => {
+        Command::Eval {
+            config: config_path,
+            policy,
+            episodes,
+            seed,
+            trace,
+            fixed_scene,
+            render,
+            solver_iterations,
+        } => {
             let config = load_config(&config_path)?;
             let config = if fixed_scene { config.at_fixed_scene() } else { config };
+            let config = config
+                .with_overrides(&Overrides { solver_iterations, ..Overrides::default() })
+                .map_err(|e| BadInput(e.to_string()))?;
             let mut policy = make_policy(&policy, &config)?;
             let mut env = build_environment(&config, &config_path)?;
             let mut writer = match &trace {
@@ -325,8 +344,10 @@ fn run(command: Command) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench { config: config_path, seconds, hold_state } => {
-            let config = load_config(&config_path)?;
+        Command::Bench { config: config_path, seconds, hold_state, solver_iterations } => {
+            let config = load_config(&config_path)?
+                .with_overrides(&Overrides { solver_iterations, ..Overrides::default() })
+                .map_err(|e| BadInput(e.to_string()))?;
             let mut env = build_environment(&config, &config_path)?;
             // Created now, so a path that cannot be written fails before the search for the held state.
             let mut hold_file =

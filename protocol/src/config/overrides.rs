@@ -24,6 +24,10 @@ pub struct Overrides {
     /// `--target-success-rate R`: replaces `training.target_success_rate`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_success_rate: Option<f64>,
+    /// `--solver-iterations N`: replaces `physics.solver_iterations` (to
+    /// check that outcomes do not hang on the solver's convergence).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver_iterations: Option<u32>,
 }
 
 /// An override gives a value the config's rules refuse.
@@ -50,6 +54,7 @@ impl Overrides {
             total_iterations: later.total_iterations.or(self.total_iterations),
             seed: later.seed.or(self.seed),
             target_success_rate: later.target_success_rate.or(self.target_success_rate),
+            solver_iterations: later.solver_iterations.or(self.solver_iterations),
         }
     }
 }
@@ -75,6 +80,10 @@ impl Config {
             config.training.target_success_rate = rate;
             check("--target-success-rate", rate.to_string(), &config)?;
         }
+        if let Some(n) = overrides.solver_iterations {
+            config.physics.solver_iterations = n;
+            check("--solver-iterations", n.to_string(), &config)?;
+        }
         Ok(config)
     }
 }
@@ -91,9 +100,18 @@ mod tests {
     fn overrides_are_checked_by_the_configs_own_rules_and_name_their_flag() {
         let config = report();
         let ok = config
-            .with_overrides(&Overrides { total_iterations: Some(5), seed: Some(3), target_success_rate: Some(2.0) })
+            .with_overrides(&Overrides {
+                total_iterations: Some(5),
+                seed: Some(3),
+                target_success_rate: Some(2.0),
+                solver_iterations: Some(8),
+            })
             .unwrap();
         assert_eq!((ok.ppo.total_iterations, ok.ppo.seed, ok.training.actor_seed), (5, 3, 3));
+        assert_eq!(ok.physics.solver_iterations, 8);
+        let err = config.with_overrides(&Overrides { solver_iterations: Some(0), ..Overrides::default() }).unwrap_err();
+        assert_eq!(err.flag, "--solver-iterations");
+        assert!(err.to_string().contains("physics.solver_iterations"), "{err}");
         let err = config.with_overrides(&Overrides { total_iterations: Some(0), ..Overrides::default() }).unwrap_err();
         assert_eq!(err.flag, "--iterations");
         assert!(err.to_string().contains("ppo.total_iterations"), "{err}");
@@ -110,10 +128,7 @@ mod tests {
     fn later_overrides_take_precedence() {
         let first = Overrides { total_iterations: Some(5), seed: Some(3), ..Overrides::default() };
         let later = Overrides { total_iterations: Some(9), ..Overrides::default() };
-        assert_eq!(
-            first.then(&later),
-            Overrides { total_iterations: Some(9), seed: Some(3), target_success_rate: None }
-        );
+        assert_eq!(first.then(&later), Overrides { total_iterations: Some(9), seed: Some(3), ..Overrides::default() });
         assert!(Overrides::default().is_empty());
     }
 }

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Whether outcomes hang on the solver's convergence: the same study episodes
+# (actor eval --seed 7, which no training or evaluation uses) with
+# physics.solver_iterations replaced, for the scripted controller and the
+# committed fast and robust policies, beside physics_step_us at each count.
+# Prints one JSON line per (policy, solver iterations) on stdout.
+#
+#   deploy/solver_check.sh [ITERATIONS...]      (default: 1 2 4 8 16)
+#
+# Episodes per line: GRASP_SOLVER_CHECK_EPISODES (default 200).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source deploy/env.sh
+
+counts=("$@")
+[ "${#counts[@]}" -gt 0 ] || counts=(1 2 4 8 16)
+episodes="${GRASP_SOLVER_CHECK_EPISODES:-200}"
+bin="${CARGO_TARGET_DIR:-target}/release"
+cargo build --release --quiet -p grasp-actor
+
+probes=(
+  "assets/config/fast.toml scripted"
+  "assets/config/fast.toml assets/policies/fast.safetensors"
+  "assets/config/robust.toml assets/policies/robust.safetensors"
+)
+for n in "${counts[@]}"; do
+  step_us="$("$bin/actor" bench --config assets/config/fast.toml --seconds 2 --solver-iterations "$n" 2>/dev/null |
+    python3 -c 'import json, sys; print(next(json.loads(l)["value"] for l in sys.stdin if "physics_step_us" in l))')"
+  for probe in "${probes[@]}"; do
+    read -r config policy <<<"$probe"
+    "$bin/actor" eval --config "$config" --policy "$policy" --episodes "$episodes" --seed 7 --solver-iterations "$n" \
+      2>/dev/null | python3 -c '
+import json, sys
+config, policy, n, step_us = sys.argv[1:5]
+d = json.load(sys.stdin)
+print(json.dumps({"config": config, "policy": policy, "solver_iterations": int(n),
+                  "physics_step_us": float(step_us), "episodes": d["episodes"],
+                  "success_rate": d["success_rate"], "mean_length": d["mean_length"], "ends": d["ends"]}))
+' "$config" "$policy" "$n" "$step_us"
+  done
+done
