@@ -59,6 +59,14 @@ pub struct IpcStats {
     /// Times the share of an actor that died owing batches or an evaluation
     /// went to the live actors at once.
     pub shares_reassigned: u64,
+    /// Evaluation parts still running when their evaluation ended early
+    /// (`training.eval_stop_once_target_unreachable`).
+    #[serde(default)]
+    pub eval_parts_abandoned: u64,
+    /// Evaluation results that came when no evaluation waited for them (the
+    /// abandoned parts, and answers to requests sent twice): read and dropped.
+    #[serde(default)]
+    pub eval_results_dropped: u64,
 }
 
 /// An animation an actor drew and sent ([`IpcSource::render`]).
@@ -216,8 +224,25 @@ impl IpcSource {
             }
             // Batches that arrive meanwhile (lag > 0) wait in `pending`.
             self.drain_batches()?;
+            self.drop_late_eval_results()?;
             self.wait_at_most(deadline - now)?;
         }
+    }
+
+    /// Reads and drops the evaluation results that came while no evaluation
+    /// was waiting (parts of one that ended early): the port's wait wakes
+    /// while any message is unread, so one left in the queue would turn
+    /// every wait into a spin that takes a core from the actors.
+    fn drop_late_eval_results(&mut self) -> Result<(), SourceError> {
+        while let Some(r) = self
+            .port
+            .receive_eval_result()
+            .map_err(|e| self.error(format!("receiving an evaluation result failed: {e}")))?
+        {
+            tracing::debug!(actor_id = r.actor_id, request_id = r.request_id, "a late evaluation result, dropped");
+            self.stats.eval_results_dropped += 1;
+        }
+        Ok(())
     }
 
     /// Sleeps until something arrives (at most `WAIT_SLICE`); an error on SIGINT/SIGTERM.
@@ -480,6 +505,8 @@ impl RolloutSource for IpcSource {
             } else {
                 self.reassign_dead_shares(version)?;
             }
+            // A late evaluation result left unread would end every wait at once.
+            self.drop_late_eval_results()?;
             self.wait()?;
         }
         // Fragments in arrival order differ between runs with several actors;
@@ -531,7 +558,10 @@ impl RolloutSource for IpcSource {
                 .map_err(|e| self.error(format!("receiving an evaluation result failed: {e}")))?
             {
                 // Parts of an evaluation that ended early arrive late: not asked for now.
-                let Some((_, part)) = open.remove(&r.request_id) else { continue };
+                let Some((_, part)) = open.remove(&r.request_id) else {
+                    self.stats.eval_results_dropped += 1;
+                    continue;
+                };
                 if r.policy_version != version {
                     tracing::warn!(
                         actor_id = r.actor_id,
@@ -555,6 +585,8 @@ impl RolloutSource for IpcSource {
                         successes = totals.successes(),
                         "evaluation decided: the target is out of reach"
                     );
+                    // Their answers come later and are dropped then.
+                    self.stats.eval_parts_abandoned += open.len() as u64;
                     return Ok(Some(totals));
                 }
                 if let Some(more) = next_part() {
