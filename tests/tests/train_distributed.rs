@@ -255,27 +255,10 @@ fn a_run_without_its_animation_still_ends_normally_and_says_what_is_missing() {
 }
 
 /// metrics.jsonl without the timings, evaluations.jsonl without wall time,
-/// and the final evaluation.
+/// and the final evaluation, of 5 iterations.
 fn run_once(dir: &Path, name: &str) -> (Vec<Value>, Vec<Value>, Value) {
-    let config = tiny_config(dir, 5);
-    let run = unique_run_id(name);
-    let run_dir = dir.join("run");
-    let l = learner(&config, &run, &run_dir);
-    let a = actor(&config, &run, 0);
-    finish("learner", l);
-    finish("actor", a);
-    let read = |file: &str, drop: &str| -> Vec<Value> {
-        std::fs::read_to_string(run_dir.join(file))
-            .unwrap()
-            .lines()
-            .map(|l| {
-                let mut v: Value = serde_json::from_str(l).unwrap();
-                v.as_object_mut().unwrap().remove(drop);
-                v
-            })
-            .collect()
-    };
-    (read("metrics.jsonl", "time"), read("evaluations.jsonl", "wall_s"), summary(&run_dir)["final_eval"].clone())
+    let (metrics, evaluations, summary) = run_with(dir, name, &[("ppo.total_iterations", "5")]);
+    (metrics, evaluations, summary["final_eval"].clone())
 }
 
 #[test]
