@@ -16,8 +16,12 @@
 #   only when lib/libtorch_cuda.so exists, so the build is CPU-only.
 # - Safe to interrupt and to run concurrently: the work happens in a temporary
 #   folder next to the cache under a lock, and only a complete folder is
-#   renamed into place.
+#   renamed into place (deploy/cache.sh).
 set -euo pipefail
+
+grasp_script=libtorch.sh
+# shellcheck source=deploy/cache.sh
+source "$(dirname "${BASH_SOURCE[0]}")/cache.sh"
 
 if [ -n "${LIBTORCH:-}" ]; then
   if [ ! -e "$LIBTORCH/lib/libtorch_cpu.so" ]; then
@@ -28,29 +32,8 @@ if [ -n "${LIBTORCH:-}" ]; then
 fi
 
 version="2.13.0"
-cache_root="${XDG_CACHE_HOME:-$HOME/.cache}/grasp"
-dest="$cache_root/libtorch-$version-cpu"
-marker=".grasp-libtorch-complete"
-
-if [ -e "$dest/$marker" ]; then
-  printf '%s\n' "$dest"
-  exit 0
-fi
-
-mkdir -p "$cache_root"
-exec 9>"$cache_root/.libtorch-$version-cpu.lock"
-flock 9
-# Another run may have finished while this one waited for the lock.
-if [ -e "$dest/$marker" ]; then
-  printf '%s\n' "$dest"
-  exit 0
-fi
-
-# Under the lock no other run is assembling: temporary folders left by runs
-# that were killed outright (no EXIT trap) are debris.
-rm -rf "$cache_root/.libtorch-$version-cpu.tmp."*
-work="$(mktemp -d "$cache_root/.libtorch-$version-cpu.tmp.XXXXXX")"
-trap 'rm -rf "$work"' EXIT
+grasp_cache_open libtorch "$version-cpu"
+work="$grasp_cache_work"
 
 # The wheels, by exact file: the torch wheel is the CPython 3.11 one (its
 # headers and libraries are the same for every Python version; the tag only
@@ -108,9 +91,4 @@ with zipfile.ZipFile(one("nvidia_cuda_cupti-*.whl")) as z:
 os.symlink("libtorch_cpu.so", os.path.join(lib, "libtorch.so"))
 EOF
 
-touch "$work/libtorch/$marker"
-# An incomplete folder left by an older interrupted run (no marker) is replaced.
-rm -rf "$dest"
-mv -T "$work/libtorch" "$dest"
-echo "libtorch.sh: libtorch $version ready in $dest" >&2
-printf '%s\n' "$dest"
+grasp_cache_close "$work/libtorch" "libtorch $version"

@@ -21,55 +21,18 @@
 #   are not installed: the event reader does not need them.
 # - Safe to interrupt and to run concurrently: the work happens in a
 #   temporary folder next to the cache under a lock, and only a complete
-#   folder is renamed into place.
+#   folder is renamed into place (deploy/cache.sh).
 set -euo pipefail
 
+grasp_script=tensorboard.sh
+# shellcheck source=deploy/cache.sh
+source "$(dirname "${BASH_SOURCE[0]}")/cache.sh"
+
 version="2.22.0"
-python="$(command -v python3 || true)"
-if [ -z "$python" ]; then
-  echo "tensorboard.sh: python3 (3.11 to 3.14) with pip is needed for TensorBoard's event reader; install python3 and python3-pip" >&2
-  exit 1
-fi
-tag="$("$python" -S -c 'import sys; print(f"cp{sys.version_info[0]}{sys.version_info[1]}")')"
-case "$tag" in
-  cp311 | cp312 | cp313 | cp314) ;;
-  *)
-    echo "tensorboard.sh: python3 is $tag; the pinned numpy wheels are for CPython 3.11 to 3.14" >&2
-    exit 1
-    ;;
-esac
-
-cache_root="${XDG_CACHE_HOME:-$HOME/.cache}/grasp"
-name="tensorboard-$version-$tag"
-dest="$cache_root/$name"
-marker=".grasp-tensorboard-complete"
-
-if [ -e "$dest/$marker" ]; then
-  printf '%s\n' "$dest"
-  exit 0
-fi
-
-mkdir -p "$cache_root"
-exec 9>"$cache_root/.$name.lock"
-flock 9
-# Another run may have finished while this one waited for the lock.
-if [ -e "$dest/$marker" ]; then
-  printf '%s\n' "$dest"
-  exit 0
-fi
-
-# Under the lock no other run is installing: temporary folders left by runs
-# that were killed outright (no EXIT trap) are debris.
-rm -rf "$cache_root/.$name.tmp."*
-work="$(mktemp -d "$cache_root/.$name.tmp.XXXXXX")"
-trap 'rm -rf "$work"' EXIT
-
-if ! "$python" -m pip --version >/dev/null 2>&1; then
-  echo "tensorboard.sh: $python has no pip; install python3-pip" >&2
-  exit 1
-fi
-
-cat >"$work/requirements.txt" <<'EOF'
+# The reader must import with nothing but the folder on the path.
+grasp_pip_cache tensorboard "$version" "TensorBoard $version's event reader" "40 MB" \
+  "TensorBoard's event reader" "numpy" \
+  'from tensorboard.backend.event_processing import event_accumulator' <<'EOF'
 tensorboard==2.22.0 --hash=sha256:ae3fd7746625789a96376b9b64118d2746f5fefe608d09b87f1f0df9a0886f34
 protobuf==7.37.0 --hash=sha256:b711b8fea9ed92527a2239b1fc22b6f70a05ef1d58ff602d4698e35f10b271c7
 absl-py==2.5.1 --hash=sha256:721200f2f0e9960f2ca9dc3a2a706b201f5f75d812c158f059cbbe29eeafbdb8
@@ -79,18 +42,3 @@ numpy==2.4.6 \
   --hash=sha256:a7830bab239b79cda9c08c2da014761cafb48da6150e1da17ac06283f43b6089 \
   --hash=sha256:a2c306dea656c12c68f51f4cea133cbe78ca7435eb28c735eac1d3ebe73be6e8
 EOF
-
-echo "tensorboard.sh: installing TensorBoard $version's event reader (about 40 MB) into $work" >&2
-PIP_ROOT_USER_ACTION=ignore "$python" -m pip install --quiet --disable-pip-version-check --no-deps --require-hashes --only-binary=:all: \
-  --target "$work/site" -r "$work/requirements.txt" >&2
-
-# The reader must import with nothing but this folder on the path.
-PYTHONPATH="$work/site" "$python" -S -c \
-  'from tensorboard.backend.event_processing import event_accumulator' >&2
-
-touch "$work/site/$marker"
-# An incomplete folder left by an older interrupted run (no marker) is replaced.
-rm -rf "$dest"
-mv -T "$work/site" "$dest"
-echo "tensorboard.sh: TensorBoard $version's event reader ready in $dest" >&2
-printf '%s\n' "$dest"

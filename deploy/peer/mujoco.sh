@@ -16,55 +16,18 @@
 #   CPython 3.11 to 3.14 are all listed and pip takes the one for this Python.
 # - Safe to interrupt and to run concurrently: the work happens in a
 #   temporary folder next to the cache under a lock, and only a complete
-#   folder is renamed into place.
+#   folder is renamed into place (deploy/cache.sh).
 set -euo pipefail
 
+grasp_script=mujoco.sh
+# shellcheck source=deploy/cache.sh
+source "$(dirname "${BASH_SOURCE[0]}")/../cache.sh"
+
 version="4.0.1"
-python="$(command -v python3 || true)"
-if [ -z "$python" ]; then
-  echo "mujoco.sh: python3 (3.11 to 3.14) with pip is needed for MuJoCo; install python3 and python3-pip" >&2
-  exit 1
-fi
-tag="$("$python" -S -c 'import sys; print(f"cp{sys.version_info[0]}{sys.version_info[1]}")')"
-case "$tag" in
-  cp311 | cp312 | cp313 | cp314) ;;
-  *)
-    echo "mujoco.sh: python3 is $tag; the pinned MuJoCo and numpy wheels are for CPython 3.11 to 3.14" >&2
-    exit 1
-    ;;
-esac
-
-cache_root="${XDG_CACHE_HOME:-$HOME/.cache}/grasp"
-name="mujoco-$version-$tag"
-dest="$cache_root/$name"
-marker=".grasp-mujoco-complete"
-
-if [ -e "$dest/$marker" ]; then
-  printf '%s\n' "$dest"
-  exit 0
-fi
-
-mkdir -p "$cache_root"
-exec 9>"$cache_root/.$name.lock"
-flock 9
-# Another run may have finished while this one waited for the lock.
-if [ -e "$dest/$marker" ]; then
-  printf '%s\n' "$dest"
-  exit 0
-fi
-
-# Under the lock no other run is installing: temporary folders left by runs
-# that were killed outright (no EXIT trap) are debris.
-rm -rf "$cache_root/.$name.tmp."*
-work="$(mktemp -d "$cache_root/.$name.tmp.XXXXXX")"
-trap 'rm -rf "$work"' EXIT
-
-if ! "$python" -m pip --version >/dev/null 2>&1; then
-  echo "mujoco.sh: $python has no pip; install python3-pip" >&2
-  exit 1
-fi
-
-cat >"$work/requirements.txt" <<'REQ'
+# The engine must load and step with nothing but the folder on the path.
+grasp_pip_cache mujoco "$version" "MuJoCo $version" "105 MB" \
+  "MuJoCo" "MuJoCo and numpy" \
+  'import mujoco; m = mujoco.MjModel.from_xml_string("<mujoco/>"); mujoco.mj_step(m, mujoco.MjData(m))' <<'REQ'
 mujoco-core==4.0.1 \
   --hash=sha256:be28c0c7587347ef996b4de0487264e9da296282082b092bae211a9163e9aed6 \
   --hash=sha256:efbfb6e8f2bd63c5f19473f8093f01696937ef453d647b3c7a92620f5873b845 \
@@ -76,18 +39,3 @@ numpy==2.4.6 \
   --hash=sha256:a7830bab239b79cda9c08c2da014761cafb48da6150e1da17ac06283f43b6089 \
   --hash=sha256:a2c306dea656c12c68f51f4cea133cbe78ca7435eb28c735eac1d3ebe73be6e8
 REQ
-
-echo "mujoco.sh: installing MuJoCo $version (about 105 MB) into $work" >&2
-PIP_ROOT_USER_ACTION=ignore "$python" -m pip install --quiet --disable-pip-version-check --no-deps --require-hashes --only-binary=:all: \
-  --target "$work/site" -r "$work/requirements.txt" >&2
-
-# The engine must load and step with nothing but this folder on the path.
-PYTHONPATH="$work/site" "$python" -S -c \
-  'import mujoco; m = mujoco.MjModel.from_xml_string("<mujoco/>"); mujoco.mj_step(m, mujoco.MjData(m))' >&2
-
-touch "$work/site/$marker"
-# An incomplete folder left by an older interrupted run (no marker) is replaced.
-rm -rf "$dest"
-mv -T "$work/site" "$dest"
-echo "mujoco.sh: MuJoCo $version ready in $dest" >&2
-printf '%s\n' "$dest"
