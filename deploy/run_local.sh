@@ -2,7 +2,7 @@
 # The README's main command: a distributed training run on this machine.
 #
 #   deploy/run_local.sh [--actors N] [--config FILE] [--run-dir DIR] [--iterations N] [--seed N]
-#                       [--resume] [--bin DIR]
+#                       [--solver-iterations N] [--resume] [--bin DIR]
 #
 # Builds the release binaries on first use (deploy/env.sh provides CPU
 # libtorch), starts one learner and N actors (default 2) on a fresh run id
@@ -12,7 +12,9 @@
 # is the learner's.
 #
 # Defaults: --config assets/config/fast.toml, --run-dir runs/<time>; --seed N
-# replaces the config's ppo.seed and training.actor_seed; --bin DIR takes the
+# replaces the config's ppo.seed and training.actor_seed; --solver-iterations
+# N replaces physics.solver_iterations in the actors and in the run's record
+# (give it again with --resume: the actors do not read the record); --bin DIR takes the
 # learner and actor binaries from DIR instead of building release ones.
 #
 # While the learner runs, an actor that ends with any status but 0 (killed,
@@ -36,11 +38,17 @@ restart_reset_after_s=60
 
 actors=2
 config="$repo/assets/config/fast.toml"
-run_dir="" iterations="" seed="" bin=""
+run_dir="" iterations="" seed="" bin="" solver_iterations=""
 resume=0
 grasp_own_flag() {
   case "$1" in
     --resume) resume=1 ;;
+    --solver-iterations)
+      [ $# -ge 2 ] || grasp_bad_usage "$1 needs a value"
+      grasp_positive_int "$1" "$2"
+      solver_iterations="$2"
+      grasp_used=2
+      ;;
     *) return 1 ;;
   esac
 }
@@ -54,6 +62,10 @@ learner_args=(--progress text)
 [ "$resume" = 1 ] && learner_args+=(--resume)
 actor_args=()
 [ -n "$seed" ] && actor_args=(--seed "$seed")
+if [ -n "$solver_iterations" ]; then
+  learner_args+=(--solver-iterations "$solver_iterations")
+  actor_args+=(--solver-iterations "$solver_iterations")
+fi
 
 echo "$grasp_script: run $run_id, $actors actors, config $config, logs in $logs/" >&2
 # This invocation's logs: the restarts of its actors append to them.

@@ -2,7 +2,8 @@
 # Whether outcomes hang on the solver's convergence: the same study episodes
 # (actor eval --seed 7, which no training or evaluation uses) with
 # physics.solver_iterations replaced, for the scripted controller and the
-# committed fast and robust policies, beside physics_step_us at each count.
+# committed policies (fast, fast trained at 8 solver iterations, robust),
+# beside physics_step_us at each count.
 # Prints one JSON line per (policy, solver iterations) on stdout.
 #
 #   deploy/solver_check.sh [ITERATIONS...]      (default: 1 2 4 8 16)
@@ -21,6 +22,7 @@ cargo build --release --quiet -p grasp-actor
 probes=(
   "assets/config/fast.toml scripted"
   "assets/config/fast.toml assets/policies/fast.safetensors"
+  "assets/config/fast.toml assets/policies/fast_8_solver_iterations.safetensors"
   "assets/config/robust.toml assets/policies/robust.safetensors"
 )
 for n in "${counts[@]}"; do

@@ -133,6 +133,10 @@ enum Command {
         /// Seed of the sampling noise and the training episodes (default: `training.actor_seed`).
         #[arg(long)]
         seed: Option<u64>,
+        /// Replaces `physics.solver_iterations` (give the learner the same flag,
+        /// so that the run records it).
+        #[arg(long)]
+        solver_iterations: Option<u32>,
     },
     /// Prints the simulation's benchmark lines (physics_step_us, control_step_us, env_steps_per_s).
     Bench {
@@ -298,8 +302,10 @@ fn run(command: Command) -> anyhow::Result<()> {
             println!("{}", serde_json::to_string(&report)?);
             Ok(())
         }
-        Command::Run { config, run_id, actor_id, seed } => {
-            let config = load_config(&config)?;
+        Command::Run { config, run_id, actor_id, seed, solver_iterations } => {
+            let config = load_config(&config)?
+                .with_overrides(&Overrides { solver_iterations, ..Overrides::default() })
+                .map_err(|e| BadInput(e.to_string()))?;
             let run = RunId::new(&run_id).map_err(|e| BadInput(e.to_string()))?;
             let settings = ActorSettings { run, actor_id, seed: seed.unwrap_or(config.training.actor_seed) };
             let report = grasp_actor::run::run(&config, &settings).map_err(|e| match e {

@@ -100,6 +100,10 @@ enum Command {
         /// stops at a target (what `deploy/soak.sh` passes).
         #[arg(long)]
         target_success_rate: Option<f64>,
+        /// Overrides `physics.solver_iterations`, recorded with the run (the
+        /// actors step the physics: give them the same `--solver-iterations`).
+        #[arg(long)]
+        solver_iterations: Option<u32>,
         /// Progress lines on standard output: `text` for people, `json` for programs.
         #[arg(long, value_enum, default_value_t = Progress::Text)]
         progress: Progress,
@@ -212,12 +216,13 @@ fn execute(command: Command) -> anyhow::Result<()> {
             iterations,
             seed,
             target_success_rate,
+            solver_iterations,
             progress,
             demo_envs,
         } => {
             let dir = RunDir::new(&run_dir);
             let resume = resume || (resume_if_present && dir.holds_checkpoints());
-            let flags = Overrides { total_iterations: iterations, seed, target_success_rate, solver_iterations: None };
+            let flags = Overrides { total_iterations: iterations, seed, target_success_rate, solver_iterations };
             let (config, record) = run_config(&Config::load(&config_path)?, &config_path, &dir, resume, &flags)?;
             if source == Source::Ipc {
                 let run_id = run_id.context("--source ipc needs --run-id ID (the id its actors were given)")?;

@@ -79,6 +79,21 @@ fn a_bad_config_or_command_line_exits_2_naming_the_key() {
         ("actor", vec!["run", "--config", good, "--run-id", &run, "--actor-id", "999"], "transport.max_actors"),
         ("actor", vec!["run", "--config", good, "--run-id", &run], "--actor-id"),
         ("actor", vec!["run", "--config", good, "--run-id", &run, "--actor-id", "zero"], "--actor-id"),
+        (
+            "actor",
+            vec!["run", "--config", good, "--run-id", &run, "--actor-id", "0", "--solver-iterations", "0"],
+            "physics.solver_iterations",
+        ),
+        (
+            "learner",
+            vec!["train", "--config", good, "--run-dir", run_dir, "--run-id", &run, "--solver-iterations", "65"],
+            "physics.solver_iterations",
+        ),
+        (
+            "actor",
+            vec!["eval", "--config", good, "--policy", "zero", "--solver-iterations", "0"],
+            "--solver-iterations",
+        ),
     ];
     for (binary_name, args, needle) in cases {
         let (code, stderr) = run_binary(binary_name, &args, dir.path());
