@@ -245,7 +245,7 @@ fn progress_chart(root: &Area<'_>, data: &PlotData, kind: Measure, axis: &StepAx
         let asked = last.request.episodes;
         let ended_early = data.evaluations.iter().filter(|e| e.result.episodes < e.request.episodes).count();
         let early = if ended_early > 0 {
-            format!(" ({ended_early} ended early, out of reach of the target: over the episodes run)")
+            format!("; {ended_early} ended once out of reach")
         } else {
             String::new()
         };
