@@ -34,8 +34,8 @@ pub use overrides::{OverrideError, Overrides};
 pub use path::PathConfig;
 pub use physics::{PhysicsConfig, MAX_PHYSICS_DT_S};
 pub use ppo::{
-    InitialisationConfig, NormalisationConfig, PolicyNetworkConfig, PpoConfig, RunConfig, StdParameterisationName,
-    ValueNetworkConfig,
+    InitialisationConfig, NormalisationConfig, OffPolicyCorrection, PolicyNetworkConfig, PpoConfig, RunConfig,
+    StdParameterisationName, ValueNetworkConfig,
 };
 pub use randomisation::{PathDirections, RandomisationConfig};
 pub use render::RenderConfig;

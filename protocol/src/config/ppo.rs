@@ -54,6 +54,21 @@ pub struct PpoConfig {
     /// treat it as the episode's end, worth 0 after it (false: what CleanRL's
     /// `ppo_continuous_action.py` and most PPO code of the report's time do).
     pub bootstrap_truncated: bool,
+    /// How the value targets and advantages treat samples made by older
+    /// weights (`training.max_policy_lag` > 0): `none` = plain GAE, as if
+    /// every sample were on-policy; `vtrace` = IMPALA's V-trace (Espeholt et
+    /// al. 2018, eq. 1; Sample Factory's APPO offers it for PPO), which weighs
+    /// each step by the truncated ratio π_current(a|s) / π_behaviour(a|s).
+    /// PPO's clipped ratio is against the behaviour log-probability either way.
+    pub off_policy_correction: OffPolicyCorrection,
+    /// V-trace's ρ̄: the ratio in each step's temporal difference is
+    /// min(ρ̄, π/μ) (used when `off_policy_correction = "vtrace"`; IMPALA's
+    /// and Sample Factory's default: 1). Dimensionless.
+    pub vtrace_rho_clip: f64,
+    /// V-trace's c̄: the trace carried to earlier steps is λ·min(c̄, π/μ)
+    /// (used with `vtrace`; usual: 1, and IMPALA's analysis takes ρ̄ ≥ c̄).
+    /// Dimensionless.
+    pub vtrace_c_clip: f64,
     /// Clip the value loss around the old values, PPO2 style:
     /// `max((V − R)², (V_old + clip(V − V_old, ±value_clip_epsilon) − R)²)`.
     /// CleanRL's `ppo_continuous_action.py` has it on by default
@@ -88,6 +103,16 @@ pub struct PpoConfig {
     pub reward_normalisation: NormalisationConfig,
     /// Run artefacts: checkpoints and plots.
     pub run: RunConfig,
+}
+
+/// `ppo.off_policy_correction`: how advantages and value targets correct for policy lag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OffPolicyCorrection {
+    /// GAE(γ, λ) on every sample, whatever weights made it.
+    None,
+    /// V-trace targets and advantages, with `vtrace_rho_clip` and `vtrace_c_clip`.
+    Vtrace,
 }
 
 /// How the Gaussian policy's standard deviation is produced.
@@ -230,6 +255,8 @@ impl Validate for PpoConfig {
         in_range(p, "adam_beta2", self.adam_beta2, 0.0, 0.999_999_9)?;
         in_range(p, "adam_epsilon", self.adam_epsilon, 1e-12, 1.0)?;
         positive(p, "value_clip_epsilon", self.value_clip_epsilon)?;
+        in_range(p, "vtrace_rho_clip", self.vtrace_rho_clip, 1e-3, 1e3)?;
+        in_range(p, "vtrace_c_clip", self.vtrace_c_clip, 1e-3, 1e3)?;
         positive(p, "max_gradient_norm", self.max_gradient_norm)?;
         in_range(p, "entropy_coefficient", self.entropy_coefficient, 0.0, 1.0)?;
         in_range(p, "value_loss_coefficient", self.value_loss_coefficient, 1e-6, 100.0)?;
@@ -315,6 +342,8 @@ mod tests {
         let cases = [
             ("minibatch_size = 64", "minibatch_size = 512", "ppo.minibatch_size"),
             ("gae_lambda = 0.97", "gae_lambda = 1.5", "ppo.gae_lambda"),
+            ("vtrace_rho_clip = 1.0", "vtrace_rho_clip = 0.0", "ppo.vtrace_rho_clip"),
+            ("vtrace_c_clip = 1.0", "vtrace_c_clip = -1.0", "ppo.vtrace_c_clip"),
             ("initial_log_std = [0.0, 0.0]", "initial_log_std = [0.0, 9.0]", "ppo.policy_network.initial_log_std"),
             // The policy network comes first in the file.
             ("hidden_sizes = [5]", "hidden_sizes = [0]", "ppo.policy_network.hidden_sizes"),
@@ -327,6 +356,11 @@ mod tests {
         // Missing and unknown keys are parse errors naming the key.
         let err = load(&text.replacen("clip_epsilon = 0.2\n", "", 1)).unwrap_err();
         assert!(err.to_string().contains("clip_epsilon"), "{err}");
+        let err = load(&text.replacen("off_policy_correction = \"none\"\n", "", 1)).unwrap_err();
+        assert!(err.to_string().contains("off_policy_correction"), "{err}");
+        let err = load(&text.replacen("off_policy_correction = \"none\"", "off_policy_correction = \"retrace\"", 1))
+            .unwrap_err();
+        assert!(err.to_string().contains("off_policy_correction"), "{err}");
         let err =
             load(&text.replacen("clip_epsilon = 0.2\n", "clip_epsilon = 0.2\nclip_epsilonn = 0.2\n", 1)).unwrap_err();
         assert!(err.to_string().contains("clip_epsilonn"), "{err}");
