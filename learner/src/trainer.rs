@@ -1,10 +1,11 @@
 //! The learner's state and one training iteration:
-//! collect → normalise → values → scaled rewards → GAE → PPO update →
+//! collect → normalise → values (and, for V-trace, the current policy's
+//! log-probabilities) → scaled rewards → GAE or V-trace → PPO update →
 //! update the observation statistics → publish the new policy.
 
 use std::time::Instant;
 
-use grasp_protocol::config::{Config, ACTION_DIM};
+use grasp_protocol::config::{Config, OffPolicyCorrection, ACTION_DIM};
 use grasp_protocol::policy::{PolicyLayout, PolicySnapshot};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -12,11 +13,12 @@ use tch::{Kind, Tensor};
 
 use crate::init::{init_mlp, InitScheme};
 use crate::metrics::{Charts, IterationMetrics, Losses, Timing};
-use crate::model::ActorCritic;
+use crate::model::{gaussian_log_prob, ActorCritic};
 use crate::normalise::{ObservationNormalisation, RewardScaler};
 use crate::ppo::adam::Adam;
 use crate::ppo::gae::{gae, GaeInputs};
 use crate::ppo::update::{explained_variance, ppo_update, step_size_at, PpoBatch, UpdateError};
+use crate::ppo::vtrace::{vtrace, PolicyLogProbs, VtraceClips};
 use crate::rollout::{FragmentError, RolloutBatch, RolloutSource, SourceError};
 
 /// A training iteration failed.
@@ -49,9 +51,9 @@ pub struct Targets {
     pub raw_observations: Vec<f32>,
     /// The same, normalised with the current statistics.
     pub normalised_observations: Vec<f32>,
-    /// GAE advantages `[n]`.
+    /// Advantages `[n]`: GAE's, or V-trace's with `ppo.off_policy_correction = "vtrace"`.
     pub advantages: Vec<f64>,
-    /// Value targets `[n]`.
+    /// Value targets `[n]`: GAE's returns Â + V_old, or V-trace's v_t.
     pub returns: Vec<f64>,
     /// V_old(s_t) `[n]`.
     pub old_values: Vec<f64>,
@@ -179,8 +181,8 @@ impl Learner {
         })
     }
 
-    /// Normalised observations, V_old, scaled rewards and GAE for `batch`
-    /// (advances the reward scaler's running statistics).
+    /// Normalised observations, V_old, scaled rewards and GAE (or V-trace)
+    /// for `batch` (advances the reward scaler's running statistics).
     pub fn compute_targets(&mut self, batch: &RolloutBatch) -> Result<Targets, IterationError> {
         let observation_dim = self.model.policy_layout.observation_dim;
         let action_dim = self.model.policy_layout.action_dim;
@@ -217,7 +219,20 @@ impl Learner {
         let all_values: Vec<f32> = tch::no_grad(|| crate::model::flat(&self.model.value_forward(&all_obs)));
         let (values, boot_values) = all_values.split_at(n);
 
-        // Scaled rewards and GAE per fragment.
+        // V-trace's target policy: log π(a_t|s_t) of the sampled actions under
+        // the current weights, before the update (one pass over the batch, as
+        // for the values). The behaviour log μ(a_t|s_t) is what the actor stored.
+        let target_log_probs: Option<Vec<f32>> = (ppo.off_policy_correction == OffPolicyCorrection::Vtrace).then(|| {
+            let actions: Vec<f32> = batch.fragments.iter().flat_map(|f| f.actions.iter().copied()).collect();
+            let actions = Tensor::from_slice(&actions).view([n as i64, action_dim as i64]);
+            let observations = Tensor::from_slice(&normalised).view([n as i64, observation_dim as i64]);
+            tch::no_grad(|| {
+                let (mean, log_std) = self.model.policy_forward(&observations);
+                crate::model::flat(&gaussian_log_prob(&mean, &log_std, &actions))
+            })
+        });
+
+        // Scaled rewards and GAE (or V-trace) per fragment.
         let mut advantages = Vec::with_capacity(n);
         let mut returns = Vec::with_capacity(n);
         let mut old_values = Vec::with_capacity(n);
@@ -252,13 +267,30 @@ impl Learner {
             } else {
                 f.terminated.iter().zip(&f.truncated).map(|(&term, &trunc)| term || trunc).collect()
             };
-            let out = gae(
-                GaeInputs { rewards: &rewards, values: &v, next_values: &next_values, terminated: &ends, cut: &cut },
-                ppo.discount,
-                ppo.gae_lambda,
-            );
-            advantages.extend(out.advantages);
-            returns.extend(out.returns);
+            let inputs =
+                GaeInputs { rewards: &rewards, values: &v, next_values: &next_values, terminated: &ends, cut: &cut };
+            match &target_log_probs {
+                // Every sample as if on-policy: GAE(γ, λ).
+                None => {
+                    let out = gae(inputs, ppo.discount, ppo.gae_lambda);
+                    advantages.extend(out.advantages);
+                    returns.extend(out.returns);
+                }
+                // V-trace: the same inputs, each step weighted by the truncated π/μ.
+                Some(target) => {
+                    let target: Vec<f64> = target[offset..offset + t_len].iter().map(|&x| f64::from(x)).collect();
+                    let behaviour: Vec<f64> = f.log_probs.iter().map(|&x| f64::from(x)).collect();
+                    let out = vtrace(
+                        inputs,
+                        PolicyLogProbs { target: &target, behaviour: &behaviour },
+                        ppo.discount,
+                        ppo.gae_lambda,
+                        VtraceClips { rho: ppo.vtrace_rho_clip, c: ppo.vtrace_c_clip },
+                    );
+                    advantages.extend(out.advantages);
+                    returns.extend(out.value_targets);
+                }
+            }
             old_values.extend(v);
             offset += t_len;
         }
