@@ -222,15 +222,16 @@ impl Learner {
         // V-trace's target policy: log π(a_t|s_t) of the sampled actions under
         // the current weights, before the update (one pass over the batch, as
         // for the values). The behaviour log μ(a_t|s_t) is what the actor stored.
-        let target_log_probs: Option<Vec<f32>> = (ppo.off_policy_correction == OffPolicyCorrection::Vtrace).then(|| {
-            let actions: Vec<f32> = batch.fragments.iter().flat_map(|f| f.actions.iter().copied()).collect();
-            let actions = Tensor::from_slice(&actions).view([n as i64, action_dim as i64]);
-            let observations = Tensor::from_slice(&normalised).view([n as i64, observation_dim as i64]);
-            tch::no_grad(|| {
-                let (mean, log_std) = self.model.policy_forward(&observations);
-                crate::model::flat(&gaussian_log_prob(&mean, &log_std, &actions))
-            })
-        });
+        let target_log_probs: Option<Vec<f32>> =
+            (ppo.off_policy_correction == OffPolicyCorrection::Vtrace).then(|| {
+                let actions: Vec<f32> = batch.fragments.iter().flat_map(|f| f.actions.iter().copied()).collect();
+                let actions = Tensor::from_slice(&actions).view([n as i64, action_dim as i64]);
+                let observations = Tensor::from_slice(&normalised).view([n as i64, observation_dim as i64]);
+                tch::no_grad(|| {
+                    let (mean, log_std) = self.model.policy_forward(&observations);
+                    crate::model::flat(&gaussian_log_prob(&mean, &log_std, &actions))
+                })
+            });
 
         // Scaled rewards and GAE (or V-trace) per fragment.
         let mut advantages = Vec::with_capacity(n);

@@ -65,12 +65,18 @@ fn fragment(
     }
 }
 
-/// The targets of [`relu_learner`] for one fragment of every kind of step.
+/// The targets of [`relu_learner`] for [`every_kind_of_step`].
 fn targets(bootstrap_truncated: bool) -> grasp_learner::trainer::Targets {
     let mut learner = relu_learner(bootstrap_truncated, false);
+    let batch = RolloutBatch { fragments: vec![every_kind_of_step()], episodes: EpisodeStats::default() };
+    learner.compute_targets(&batch).unwrap()
+}
+
+/// One fragment of every kind of step.
+fn every_kind_of_step() -> Fragment {
     // Steps: 0 (continues), 1 (truncated, bootstrap 0.9), 2 (terminated),
     // 3 (fragment end, bootstrap 0.5).
-    let fragment = Fragment {
+    Fragment {
         actor_id: 0,
         continues_previous: true,
         observations: vec![0.1, 0.2, 0.3, 0.4],
@@ -81,9 +87,7 @@ fn targets(bootstrap_truncated: bool) -> grasp_learner::trainer::Targets {
         truncated: vec![false, true, false, false],
         policy_versions: vec![0; 4],
         bootstraps: vec![Bootstrap { step: 1, observation: vec![0.9] }, Bootstrap { step: 3, observation: vec![0.5] }],
-    };
-    let batch = RolloutBatch { fragments: vec![fragment], episodes: EpisodeStats::default() };
-    learner.compute_targets(&batch).unwrap()
+    }
 }
 
 /// Observations pass through a count-0 normaliser: V(x) = x / sqrt(1 + 1e-8).
@@ -161,4 +165,55 @@ fn several_fragments_of_several_actors_get_their_own_values_bootstraps_and_rewar
     let actor1 = g * 4.0 + 5.0;
     assert!((scaled.reward_scaler.returns[&0] - actor0).abs() < 1e-12, "{:?}", scaled.reward_scaler.returns);
     assert!((scaled.reward_scaler.returns[&1] - actor1).abs() < 1e-12, "{:?}", scaled.reward_scaler.returns);
+}
+
+/// log π(a_t|s_t) of `fragment`'s actions under `learner`'s current policy,
+/// on observations normalised as the learner normalises them.
+fn own_log_probs(learner: &Learner, fragment: &Fragment) -> Vec<f32> {
+    let n = fragment.len() as i64;
+    let mut observations = fragment.observations.clone();
+    learner.observation_normalisation.normalise_rows(&mut observations);
+    let observations = tch::Tensor::from_slice(&observations).view([n, -1]);
+    let actions = tch::Tensor::from_slice(&fragment.actions).view([n, -1]);
+    let (mean, log_std) = learner.model.policy_forward(&observations);
+    grasp_learner::model::flat(&grasp_learner::model::gaussian_log_prob(&mean, &log_std, &actions))
+}
+
+/// With `ppo.off_policy_correction = "vtrace"` the learner weighs each step
+/// by π/μ, π its own current policy on the batch's actions and μ the stored
+/// behaviour log-probability: samples of its own policy get GAE's value
+/// targets; samples whose μ was twice as likely (π/μ = 0.5, below ρ̄ = c̄ = 1)
+/// get, at each step where the trace is cut (steps 1-3 here), V + 0.5·δ as
+/// the target and 0.5·δ as the advantage.
+#[test]
+fn vtrace_weighs_each_step_by_the_learners_own_policy_over_the_stored_behaviour_policy() {
+    let gae_targets = targets(true);
+    let vtrace_learner = || {
+        let mut learner = relu_learner(true, false);
+        learner.config.ppo.off_policy_correction = grasp_protocol::config::OffPolicyCorrection::Vtrace;
+        learner
+    };
+    let mut on_policy = every_kind_of_step();
+    on_policy.log_probs = own_log_probs(&vtrace_learner(), &on_policy);
+    let batch = RolloutBatch { fragments: vec![on_policy.clone()], episodes: EpisodeStats::default() };
+    let t = vtrace_learner().compute_targets(&batch).unwrap();
+    for i in 0..4 {
+        assert!(
+            (t.returns[i] - gae_targets.returns[i]).abs() < 1e-5,
+            "step {i}: {} vs {}",
+            t.returns[i],
+            gae_targets.returns[i]
+        );
+    }
+
+    let mut stale = on_policy;
+    stale.log_probs.iter_mut().for_each(|l| *l += 2.0f32.ln());
+    let batch = RolloutBatch { fragments: vec![stale], episodes: EpisodeStats::default() };
+    let t = vtrace_learner().compute_targets(&batch).unwrap();
+    for i in 1..4 {
+        let delta = gae_targets.advantages[i];
+        let expected = gae_targets.old_values[i] + 0.5 * delta;
+        assert!((t.returns[i] - expected).abs() < 1e-5, "step {i}: {} vs {expected}", t.returns[i]);
+        assert!((t.advantages[i] - 0.5 * delta).abs() < 1e-5, "step {i}: {} vs {}", t.advantages[i], 0.5 * delta);
+    }
 }
