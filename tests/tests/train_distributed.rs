@@ -10,7 +10,9 @@ use std::time::Duration;
 
 use grasp_protocol::evaluation::EvaluationRequest;
 use grasp_protocol::seeds::SeedSet;
-use grasp_tests::{assert_no_shared_memory, binary, tiny_training_config, unique_run_id, wait_with_watchdog};
+use grasp_tests::{
+    assert_no_shared_memory, binary, run_with_watchdog, tiny_training_config, unique_run_id, wait_with_watchdog,
+};
 use serde_json::Value;
 
 const LIMIT: Duration = Duration::from_secs(240);
@@ -349,4 +351,65 @@ fn with_the_early_stop_on_a_whole_evaluation_still_reaches_the_target() {
     assert_eq!(metrics.len(), 2, "the first evaluation (after iteration 2) reaches 0.0");
     assert_eq!(evaluations.len(), 1);
     assert_eq!(evaluations[0]["result"]["episodes"], 8, "parts of 3, 3 and 2 make the whole");
+}
+
+/// Two actors under the lag policy `training.max_policy_lag = 2` (the
+/// transport rejecting batches more than 2 versions old), with
+/// `ppo.off_policy_correction` = `correction`: the run ends normally, some
+/// iteration trains on samples of older weights and none on samples more than
+/// 2 versions old (metrics.jsonl's `charts.policy_lag_max`), and
+/// `learner verify-run` finds the run directory consistent.
+fn lagged_run_ends_normally_and_holds_together(name: &str, correction: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let correction = format!("\"{correction}\"");
+    let config = tiny_training_config(
+        dir.path(),
+        &[
+            ("ppo.total_iterations", "8"),
+            ("ppo.off_policy_correction", &correction),
+            ("training.max_policy_lag", "2"),
+            ("transport.reject_older_than_versions", "2"),
+        ],
+    );
+    let run = unique_run_id(name);
+    let run_dir = dir.path().join("run");
+    let l = learner(&config, &run, &run_dir);
+    let a0 = actor(&config, &run, 0);
+    let a1 = actor(&config, &run, 1);
+    finish("learner", l);
+    finish("actor 0", a0);
+    finish("actor 1", a1);
+
+    assert_eq!(summary(&run_dir)["stop_reason"], "max_iterations");
+    let metrics: Vec<Value> = std::fs::read_to_string(run_dir.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(metrics.len(), 8);
+    let lags: Vec<u64> = metrics.iter().map(|m| m["charts"]["policy_lag_max"].as_u64().unwrap()).collect();
+    assert!(lags.iter().any(|&l| l > 0), "some iteration trains on samples of older weights: {lags:?}");
+    assert!(lags.iter().all(|&l| l <= 2), "no sample is more than 2 versions old: {lags:?}");
+    let verify = run_with_watchdog(
+        Command::new(binary("learner")).arg("verify-run").arg("--config").arg(&config).arg("--run-dir").arg(&run_dir),
+        LIMIT,
+    );
+    assert!(
+        verify.status.success(),
+        "verify-run: {:?}\nstdout:\n{}\nstderr:\n{}",
+        verify.status,
+        String::from_utf8_lossy(&verify.stdout),
+        String::from_utf8_lossy(&verify.stderr)
+    );
+    assert_no_shared_memory(&config, &run);
+}
+
+#[test]
+fn two_actors_with_policy_lag_2_and_no_correction_train_on_older_samples_and_the_run_holds_together() {
+    lagged_run_ends_normally_and_holds_together("lag2-none", "none");
+}
+
+#[test]
+fn two_actors_with_policy_lag_2_and_vtrace_train_on_older_samples_and_the_run_holds_together() {
+    lagged_run_ends_normally_and_holds_together("lag2-vtrace", "vtrace");
 }
