@@ -244,11 +244,7 @@ fn progress_chart(root: &Area<'_>, data: &PlotData, kind: Measure, axis: &StepAx
     if let Some(last) = data.evaluations.last() {
         let asked = last.request.episodes;
         let ended_early = data.evaluations.iter().filter(|e| e.result.episodes < e.request.episodes).count();
-        let early = if ended_early > 0 {
-            format!("; {ended_early} ended once out of reach")
-        } else {
-            String::new()
-        };
+        let early = if ended_early > 0 { format!("; {ended_early} ended once out of reach") } else { String::new() };
         series.push(Series {
             label: format!("evaluation: deterministic policy (the Gaussian's mean), {asked} episodes each{early}"),
             points: data.evaluations.iter().map(|e| (e.iteration as f64, kind.of_evaluation(&e.result))).collect(),

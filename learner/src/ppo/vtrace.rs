@@ -202,6 +202,7 @@ mod tests {
     /// - t=1: δ = 4 − 1 = 3 (no future); v_1 = 1 + 0.8·3 = 3.4; A_1 = 0.8·3 = 2.4.
     /// - t=0: δ = 1 + 0.5·1 − 0 = 1.5; v_0 = 0 + 0.5·1.5 + 0.5·0.5·2.4 = 1.35;
     ///   A_0 = 0.5·(1 + 0.5·3.4 − 0) = 1.35.
+    ///
     /// Whatever happens after the termination leaves steps 0 and 1 as they are.
     #[test]
     fn a_termination_in_the_middle_cuts_the_trace() {
