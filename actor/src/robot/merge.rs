@@ -42,18 +42,6 @@ pub fn merge_fixed_link(robot: &urdf_rs::Robot, child: &str) -> Option<urdf_rs::
     Some(merged)
 }
 
-/// A copy of `robot` with every link that hangs from its parent by a fixed
-/// joint merged into that parent ([`merge_fixed_link`]), so that the physics
-/// gets one body per degree of freedom.
-pub fn merge_fixed_links(mut robot: urdf_rs::Robot) -> urdf_rs::Robot {
-    while let Some(child) =
-        robot.joints.iter().find(|j| matches!(j.joint_type, urdf_rs::JointType::Fixed)).map(|j| j.child.link.clone())
-    {
-        robot = merge_fixed_link(&robot, &child).expect("the joint found is fixed");
-    }
-    robot
-}
-
 /// Mass properties of two rigidly joined bodies, in the first one's frame.
 fn combine(a: &urdf_rs::Inertial, b: &urdf_rs::Inertial, a_to_b: &Isometry3<f64>) -> urdf_rs::Inertial {
     let (ma, mb) = (a.mass.value, b.mass.value);

@@ -12,4 +12,4 @@ pub use description::{
 };
 pub use inverse_kinematics::{solve_ik, IkError, IkSettings};
 pub use kinematics::{ArmPose, Kinematics};
-pub use merge::{merge_fixed_link, merge_fixed_links};
+pub use merge::merge_fixed_link;

@@ -6,7 +6,7 @@ use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use grasp_protocol::config::{Config, PhysicsConfig};
 
-use crate::robot::{merge_fixed_link, merge_fixed_links, RobotDescription, END_EFFECTOR_LINK, FLANGE_LINK, NUM_JOINTS};
+use crate::robot::{merge_fixed_link, RobotDescription, END_EFFECTOR_LINK, FLANGE_LINK, NUM_JOINTS};
 
 /// Building the scene failed.
 #[derive(Debug, thiserror::Error)]
@@ -122,9 +122,6 @@ impl SceneTemplate {
             path: robot.path.clone(),
             message: format!("`{END_EFFECTOR_LINK}` must be attached to `{FLANGE_LINK}` by a fixed joint"),
         })?;
-        // Every other fixed link too (the massless tool point): each would be
-        // a multibody link of its own, with no degree of freedom.
-        let physics_urdf = merge_fixed_links(physics_urdf);
         let urdf_robot = UrdfRobot::from_robot(&physics_urdf, options, std::path::Path::new("."));
         let link_names: Vec<String> =
             urdf_robot.links.iter().map(|l| physics_urdf.links[l.urdf_link_index].name.clone()).collect();
