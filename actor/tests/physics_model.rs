@@ -14,7 +14,11 @@ fn the_physics_has_one_body_per_degree_of_freedom_plus_the_cuboid() {
     // The base (the multibody's fixed root), six arm links (the flange
     // carrying the collar and the tool point) and the cuboid; the desk is a
     // collider without a body.
-    assert_eq!(world.bodies.len(), 1 + 6 + 1, "the end effector must be merged into the flange, and no massless link may become a body");
+    assert_eq!(
+        world.bodies.len(),
+        1 + 6 + 1,
+        "the end effector must be merged into the flange, and no massless link may become a body"
+    );
     assert_eq!(world.multibody_joints.multibodies().count(), 1);
     let multibody = world.multibody_joints.multibodies().next().unwrap();
     assert_eq!(multibody.num_links(), 7);

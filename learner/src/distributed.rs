@@ -187,6 +187,8 @@ pub fn train_distributed(
     let dir = RunDir::new(run_dir);
     let evaluations_path = dir.evaluations();
     let mut time_to_target_s = None;
+    // Whether an evaluation during training ran every episode it asked for.
+    let is_whole = |e: &EvaluationTotals| e.episodes == seeds.evaluations.episodes;
     let stop_during_training = if training.eval_stop_once_target_unreachable {
         EvaluationStop::OnceUnreachable { target_success_rate: training.target_success_rate }
     } else {
@@ -202,7 +204,7 @@ pub fn train_distributed(
             let after = |message: String| TrainError::AfterIteration { iteration: m.iteration, message };
             let e = source.evaluate(&seeds.evaluations, stop_during_training).map_err(|e| after(e.to_string()))?;
             let e = e.ok_or_else(|| after("the source cannot evaluate".into()))?;
-            if e.episodes < seeds.evaluations.episodes {
+            if !is_whole(&e) {
                 tracing::info!(
                     iteration = m.iteration,
                     episodes = e.episodes,
@@ -233,8 +235,7 @@ pub fn train_distributed(
         });
         // Only a whole evaluation can reach the target (one that ended early
         // could not have).
-        let whole = |e: &EvaluationTotals| e.episodes == seeds.evaluations.episodes;
-        if evaluation.is_some_and(|e| whole(&e) && e.success_rate() >= training.target_success_rate) {
+        if evaluation.is_some_and(|e| is_whole(&e) && e.success_rate() >= training.target_success_rate) {
             time_to_target_s = Some(start.elapsed().as_secs_f64());
             tracing::info!(
                 iteration = m.iteration,

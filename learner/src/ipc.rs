@@ -282,15 +282,31 @@ impl IpcSource {
         }
     }
 
-    /// Asks `actor` for the evaluation `part` with weights `version`;
-    /// returns the request's id.
-    fn send_evaluation_part(&mut self, actor: u32, version: u64, part: &EvaluationRequest) -> Result<u64, SourceError> {
+    /// Asks `actor` for the evaluation `part` with weights `version` under a
+    /// new request id, and returns the id.
+    fn send_new_evaluation_part(
+        &mut self,
+        actor: u32,
+        version: u64,
+        part: &EvaluationRequest,
+    ) -> Result<u64, SourceError> {
         let id = self.next_request_id;
         self.next_request_id += 1;
+        self.send_evaluation_part(actor, id, version, part)?;
+        Ok(id)
+    }
+
+    /// Asks `actor` (or every actor) for the evaluation `part`, request `id`.
+    fn send_evaluation_part(
+        &mut self,
+        actor: u32,
+        id: u64,
+        version: u64,
+        part: &EvaluationRequest,
+    ) -> Result<(), SourceError> {
         self.port
             .send_evaluate(actor, id, version, part)
-            .map_err(|e| self.error(format!("cannot send an evaluation request: {e}")))?;
-        Ok(id)
+            .map_err(|e| self.error(format!("cannot send an evaluation request: {e}")))
     }
 
     /// The actors alive now (iceoryx2's node list), looked at most every
@@ -545,7 +561,7 @@ impl RolloutSource for IpcSource {
         let mut open: BTreeMap<u64, (u32, EvaluationRequest)> = BTreeMap::new();
         for &actor in &actors {
             let Some(part) = next_part() else { break };
-            let id = self.send_evaluation_part(actor, version, &part)?;
+            let id = self.send_new_evaluation_part(actor, version, &part)?;
             open.insert(id, (actor, part));
         }
         let retry_after = Duration::from_secs_f64(self.config.training.collect_retry_s);
@@ -590,7 +606,7 @@ impl RolloutSource for IpcSource {
                     return Ok(Some(totals));
                 }
                 if let Some(more) = next_part() {
-                    let id = self.send_evaluation_part(r.actor_id, version, &more)?;
+                    let id = self.send_new_evaluation_part(r.actor_id, version, &more)?;
                     open.insert(id, (r.actor_id, more));
                 }
             }
@@ -609,9 +625,7 @@ impl RolloutSource for IpcSource {
             for (k, id) in orphans.into_iter().enumerate() {
                 let Some(&to) = live.get(k % live.len().max(1)) else { break };
                 let part = open[&id].1;
-                self.port
-                    .send_evaluate(to, id, version, &part)
-                    .map_err(|e| self.error(format!("cannot send an evaluation request: {e}")))?;
+                self.send_evaluation_part(to, id, version, &part)?;
                 tracing::info!(
                     request_id = id,
                     from = open[&id].0,
@@ -624,9 +638,7 @@ impl RolloutSource for IpcSource {
             if last_progress.elapsed() > retry_after {
                 tracing::warn!(missing = open.len(), "evaluation requests unanswered; asking every actor");
                 for (&id, (_, part)) in &open {
-                    self.port
-                        .send_evaluate(ControlMessage::EVERY_ACTOR, id, version, part)
-                        .map_err(|e| self.error(format!("cannot send an evaluation request: {e}")))?;
+                    self.send_evaluation_part(ControlMessage::EVERY_ACTOR, id, version, part)?;
                 }
                 self.stats.eval_retries += 1;
                 last_progress = Instant::now();
