@@ -2,7 +2,7 @@
 # Whether outcomes hang on the solver's convergence: the same study episodes
 # (actor eval --seed 7, which no training or evaluation uses) with
 # physics.solver_iterations replaced, for the scripted controller and the
-# committed policies (fast, fast trained at 8 solver iterations, robust),
+# committed policies (fast, robust),
 # beside physics_step_us at each count.
 # Prints one JSON line per (policy, solver iterations) on stdout.
 #
@@ -22,7 +22,6 @@ cargo build --release --quiet -p grasp-actor
 probes=(
   "assets/config/fast.toml scripted"
   "assets/config/fast.toml assets/policies/fast.safetensors"
-  "assets/config/fast.toml assets/policies/fast_8_solver_iterations.safetensors"
   "assets/config/robust.toml assets/policies/robust.safetensors"
 )
 for n in "${counts[@]}"; do

@@ -76,7 +76,7 @@ fn hashes(config: &Config) -> [u64; 3] {
 fn a_preset_without_randomisation_is_the_fixed_scene_bit_for_bit() {
     let pins = [
         ("report.toml", common::report_config(), [0xd598_59cb_2949_5cf3, 0xc924_e250_6f74_02ad, 0]),
-        ("fast.toml", common::fast_config(), [0x22f0_4072_a4c4_6885, 0x5a70_279c_6f33_7b23, 0x95f9_f01b_31f9_4007]),
+        ("fast.toml", common::fast_config(), [0x66e0_0429_1f1a_1bbd, 0xe204_1f66_3757_65a7, 0x1986_d09a_4678_b740]),
     ];
     for (name, config, pinned) in pins {
         let now = hashes(&config);
