@@ -76,7 +76,7 @@ fn hashes(config: &Config) -> [u64; 3] {
 fn a_preset_without_randomisation_is_the_fixed_scene_bit_for_bit() {
     let pins = [
         ("report.toml", common::report_config(), [0xd598_59cb_2949_5cf3, 0xc924_e250_6f74_02ad, 0]),
-        ("fast.toml", common::fast_config(), [0x66e0_0429_1f1a_1bbd, 0xe204_1f66_3757_65a7, 0x1986_d09a_4678_b740]),
+        ("fast.toml", common::fast_config(), [0x1d74_0712_9bad_810c, 0x24c4_2ebf_2cc3_ee03, 0x595e_5ee7_0d77_a90f]),
     ];
     for (name, config, pinned) in pins {
         let now = hashes(&config);

@@ -169,24 +169,45 @@ fn episodes_too_short_for_the_batch_header_are_refused_with_the_fix() {
     load_variant(dir.path(), &text).unwrap();
 }
 
-#[test]
-fn an_out_of_range_contact_softness_is_named() {
+/// Each `(from, to, key)` edit of report.toml is refused as invalid, naming
+/// `key` and the allowed range (`range`: the start of the reason).
+fn each_edit_is_refused_naming_its_key(edits: &[(&str, &str, &str)], range: &str) {
     let dir = tempfile::tempdir().unwrap();
-    for (from, to, key) in [
-        (
-            "contact_natural_frequency_hz = 240.0",
-            "contact_natural_frequency_hz = 0.0",
-            "physics.contact_natural_frequency_hz",
-        ),
-        ("contact_damping_ratio = 20.0", "contact_damping_ratio = -1.0", "physics.contact_damping_ratio"),
-    ] {
+    for (from, to, key) in edits {
         let text = report_text().replace(from, to);
         assert_ne!(text, report_text(), "report.toml has `{from}`");
         let err = load_variant(dir.path(), &text).unwrap_err();
         let message = err.to_string();
         assert!(matches!(err, ConfigLoadError::Invalid { .. }), "{message}");
-        assert!(message.contains(key) && message.contains("must be in"), "{message}");
+        assert!(message.contains(key) && message.contains(range), "{message}");
     }
+}
+
+#[test]
+fn an_out_of_range_solver_count_is_named() {
+    each_edit_is_refused_naming_its_key(
+        &[
+            ("solver_iterations = 2", "solver_iterations = 0", "physics.solver_iterations"),
+            ("internal_pgs_iterations = 1", "internal_pgs_iterations = 0", "physics.internal_pgs_iterations"),
+            ("internal_pgs_iterations = 1", "internal_pgs_iterations = 65", "physics.internal_pgs_iterations"),
+        ],
+        "must be an integer in [1, 64]",
+    );
+}
+
+#[test]
+fn an_out_of_range_contact_softness_is_named() {
+    each_edit_is_refused_naming_its_key(
+        &[
+            (
+                "contact_natural_frequency_hz = 240.0",
+                "contact_natural_frequency_hz = 0.0",
+                "physics.contact_natural_frequency_hz",
+            ),
+            ("contact_damping_ratio = 20.0", "contact_damping_ratio = -1.0", "physics.contact_damping_ratio"),
+        ],
+        "must be in",
+    );
 }
 
 fn robust_text() -> String {

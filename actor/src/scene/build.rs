@@ -176,6 +176,7 @@ impl SceneTemplate {
         let integration_parameters = IntegrationParameters {
             dt: config.dt_s() as Real,
             num_solver_iterations: config.physics.solver_iterations as usize,
+            num_internal_pgs_iterations: config.physics.internal_pgs_iterations as usize,
             // Recycled contact points drift inside a thin collar: see shared notes/task.md.
             contact_recycling: false,
             normalized_prediction_distance: config.physics.contact_prediction_distance_m as Real,

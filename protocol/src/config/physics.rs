@@ -19,6 +19,12 @@ pub struct PhysicsConfig {
     pub substeps_per_control_step: u32,
     /// Constraint-solver iterations of one physics step (rapier's `num_solver_iterations`).
     pub solver_iterations: u32,
+    /// Projected Gauss–Seidel sweeps over the velocity constraints (contacts,
+    /// joints, motors) inside each solver iteration (rapier's
+    /// `num_internal_pgs_iterations`, default 1). Cheaper than a solver
+    /// iteration, which also integrates the arm's dynamics again; enough of
+    /// them keep a policy from learning what only an unconverged solver allows.
+    pub internal_pgs_iterations: u32,
     /// Shapes closer than this get (speculative) contact constraints (m):
     /// large enough for the fastest approach within one physics step, small
     /// enough that the collar's walls, a few millimetres from the cuboid, do
@@ -47,6 +53,7 @@ impl Validate for PhysicsConfig {
         in_range(p, "control_period_s", self.control_period_s, 1e-3, 1.0)?;
         int_in_range(p, "substeps_per_control_step", self.substeps_per_control_step.into(), 1, 1000)?;
         int_in_range(p, "solver_iterations", self.solver_iterations.into(), 1, 64)?;
+        int_in_range(p, "internal_pgs_iterations", self.internal_pgs_iterations.into(), 1, 64)?;
         in_range(p, "contact_prediction_distance_m", self.contact_prediction_distance_m, 1e-4, 0.1)?;
         in_range(p, "contact_natural_frequency_hz", self.contact_natural_frequency_hz, 1.0, 1e4)?;
         in_range(p, "contact_damping_ratio", self.contact_damping_ratio, 0.0, 100.0)?;
