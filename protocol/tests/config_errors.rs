@@ -258,3 +258,21 @@ fn the_render_keys_are_checked_and_named() {
     let message = load_variant(dir.path(), &text).unwrap_err().to_string();
     assert!(message.contains("render") && message.contains("margin_m"), "{message}");
 }
+
+/// The tunnel's endpoints are checked on load, naming the key and the form.
+#[test]
+fn a_malformed_tunnel_endpoint_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let listen = "listen = [\"tcp/127.0.0.1:7447\"]";
+    assert!(report_text().contains(listen));
+    for (bad, what) in
+        [("127.0.0.1:7447", "PROTOCOL/HOST:PORT"), ("udp/127.0.0.1:7447", "PROTOCOL one of"), ("tcp/h:99999", "port")]
+    {
+        let text = report_text().replace(listen, &format!("listen = [\"{bad}\"]"));
+        let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+        assert!(message.contains("tunnel.listen") && message.contains(what), "{bad}: {message}");
+    }
+    let text = report_text().replace("poll_period_ms = 10", "poll_period_ms = 0");
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(message.contains("tunnel.poll_period_ms"), "{message}");
+}

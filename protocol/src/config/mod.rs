@@ -20,6 +20,7 @@ mod scene;
 mod scripted;
 mod training;
 mod transport;
+mod tunnel;
 mod validate;
 
 use std::path::{Path, PathBuf};
@@ -44,6 +45,7 @@ pub use scene::SceneConfig;
 pub use scripted::ScriptedConfig;
 pub use training::TrainingConfig;
 pub use transport::TransportConfig;
+pub use tunnel::{check_endpoint, TunnelConfig, TUNNEL_PROTOCOLS};
 pub use validate::Validate;
 
 /// One whole configuration: the scene, the task, the controller, the learner
@@ -75,6 +77,8 @@ pub struct Config {
     pub training: TrainingConfig,
     /// Animations of episodes (`actor eval --render`, `plots/final.gif`).
     pub render: RenderConfig,
+    /// The cross-host tunnel (`grasp-tunnel`) and remote actors.
+    pub tunnel: TunnelConfig,
     /// What every episode draws anew; absent: the fixed scene of `[scene]`
     /// and `[path]` (see [`RandomisationConfig`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -141,6 +145,7 @@ impl Validate for Config {
         self.transport.validate("transport")?;
         self.training.validate("training")?;
         self.render.validate("render")?;
+        self.tunnel.validate("tunnel")?;
         if let Some(r) = &self.randomisation {
             r.validate("randomisation")?;
         }

@@ -50,6 +50,9 @@ impl fmt::Display for RunId {
 /// The learner's node name.
 pub const LEARNER_NODE_NAME: &str = "learner";
 
+/// The node name of a host's tunnel (`grasp-tunnel`).
+pub const TUNNEL_NODE_NAME: &str = "tunnel";
+
 /// The node name of actor `actor_id`: `actor-<id>`.
 pub fn actor_node_name(actor_id: u32) -> String {
     format!("actor-{actor_id}")

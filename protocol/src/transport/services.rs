@@ -14,6 +14,10 @@
 //! | `actor_wakeup`   | event          | [`event::WEIGHTS`], [`event::CONTROL`], [`event::PEER_DEAD`] | learner → actors |
 //! | `eval_results`   | publish-subscribe | `EvalResult`                  | actors → learner ([`event::EVAL_RESULT`] wakes it) |
 //! | `renders`        | publish-subscribe | `[u8]` (a GIF) + `RenderHeader` | actors → learner ([`event::RENDER`] wakes it) |
+//!
+//! Every limit leaves room for this host's tunnel (`grasp-tunnel`), which
+//! holds one publisher and one subscriber (or one notifier and one listener)
+//! on each service, on two nodes: [`TUNNEL_PORTS`], [`TUNNEL_NODES`].
 
 use iceoryx2::prelude::*;
 use iceoryx2::service::attribute::{AttributeSet, AttributeVerifier};
@@ -119,6 +123,13 @@ pub mod event {
     pub const MAX: usize = 7;
 }
 
+/// Ports of each kind a host's tunnel holds on every service (it forwards
+/// what local writers send and writes what remote ones sent).
+pub const TUNNEL_PORTS: usize = 1;
+/// Nodes a tunnel opens every service on: its own (which opens the services
+/// with the run's attributes first) and iceoryx2's tunnel's.
+pub const TUNNEL_NODES: usize = 2;
+
 /// What every process of a run must agree on, derived from the config.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Contract {
@@ -158,17 +169,25 @@ impl Contract {
         }
     }
 
-    /// Nodes allowed on each service.
+    /// Nodes allowed on each service (a tunnel's included).
     fn max_nodes(&self) -> usize {
-        (self.transport.max_actors + self.transport.max_other_nodes) as usize
+        (self.transport.max_actors + self.transport.max_other_nodes) as usize + TUNNEL_NODES
     }
 
+    /// Writers (or readers) of the actors' side: every actor, and the
+    /// tunnel, which writes what remote actors sent.
     fn max_actors(&self) -> usize {
-        self.transport.max_actors as usize
+        self.transport.max_actors as usize + TUNNEL_PORTS
     }
 
+    /// Ports of the other processes (learner, launcher) and the tunnel.
     fn max_other(&self) -> usize {
-        self.transport.max_other_nodes as usize
+        self.transport.max_other_nodes as usize + TUNNEL_PORTS
+    }
+
+    /// A port that only the learner holds, and the tunnel.
+    fn learner_only(&self) -> usize {
+        1 + TUNNEL_PORTS
     }
 
     /// The attributes every service carries, as (key, value).
@@ -263,7 +282,8 @@ fn event_error(
     }
 }
 
-/// `batches`: at most `max_actors` publishers, one learner; each actor may
+/// `batches`: at most `max_actors` publishers, one learner (and the host's
+/// tunnel on each side); each actor may
 /// queue `batch_queue_per_actor` batches; nothing is dropped on overflow
 /// (the publisher waits, see [`super::ActorPort`]); no history.
 pub fn batch_service(node: &Node<ipc::Service>, contract: &Contract) -> Result<BatchService, ServiceOpenError> {
@@ -273,7 +293,7 @@ pub fn batch_service(node: &Node<ipc::Service>, contract: &Contract) -> Result<B
             .publish_subscribe::<[Transition]>()
             .user_header::<BatchHeader>()
             .max_publishers(contract.max_actors())
-            .max_subscribers(1)
+            .max_subscribers(contract.learner_only())
             .max_nodes(contract.max_nodes())
             .subscriber_max_buffer_size(t.batch_queue_per_actor as usize)
             .subscriber_max_borrowed_samples(t.learner_max_held_batches as usize)
@@ -293,7 +313,7 @@ pub fn weights_service(node: &Node<ipc::Service>, contract: &Contract) -> Result
         node.service_builder(&service_name(name::WEIGHTS))
             .publish_subscribe::<[f32]>()
             .user_header::<WeightsHeader>()
-            .max_publishers(1)
+            .max_publishers(contract.learner_only())
             .max_subscribers(contract.max_nodes())
             .max_nodes(contract.max_nodes())
             .subscriber_max_buffer_size(1)
@@ -363,7 +383,7 @@ pub fn render_service(node: &Node<ipc::Service>, contract: &Contract) -> Result<
             .publish_subscribe::<[u8]>()
             .user_header::<RenderHeader>()
             .max_publishers(contract.max_actors())
-            .max_subscribers(1)
+            .max_subscribers(contract.learner_only())
             .max_nodes(contract.max_nodes())
             .subscriber_max_buffer_size(1)
             .subscriber_max_borrowed_samples(1)
