@@ -9,11 +9,16 @@
 #   actors config run_dir iterations seed bin   the common flags (grasp_parse_flags)
 #   logs run_id prefix                          grasp_setup_run
 #   grasp_learner_pid grasp_actor_pid[ID]       grasp_start_learner, grasp_start_actor
+#   grasp_tunnel_pid                            grasp_start_tunnel
+# A caller that starts a tunnel sets grasp_with_tunnel=1 before
+# grasp_setup_run, so the tunnel binary is built (and checked) too.
 #   grasp_result[KEY]                           grasp_report, grasp_verify_run
 
 declare -a grasp_actor_pid=() grasp_actor_started_ms=()
 declare -A grasp_result=()
 grasp_learner_pid=""
+grasp_tunnel_pid=""
+grasp_with_tunnel="${grasp_with_tunnel:-0}"
 run_id=""
 prefix=""
 
@@ -84,9 +89,10 @@ grasp_check_flags() {
 }
 
 # grasp_bin_dir REPO [DIR]: prints the folder of the learner and actor
-# binaries: DIR if given, else the release build (built first unless
-# GRASP_SKIP_BUILD is set; deploy/env.sh provides libtorch). Exits 2 if
-# they are missing.
+# binaries (and grasp-tunnel when grasp_with_tunnel=1): DIR if given, else
+# the release build (built first unless GRASP_SKIP_BUILD is set;
+# deploy/env.sh provides libtorch; the tunnel, which links zenoh, only when
+# needed). Exits 2 if they are missing.
 grasp_bin_dir() {
   local repo="$1" bin="${2:-}"
   if [ -z "$bin" ]; then
@@ -95,10 +101,16 @@ grasp_bin_dir() {
     bin="${CARGO_TARGET_DIR:-$repo/target}/release"
     if [ -z "${GRASP_SKIP_BUILD:-}" ]; then
       echo "$grasp_script: building the release binaries (first use takes minutes)" >&2
-      (cd "$repo" && cargo build --release --locked --bins >&2)
+      local wanted=(--bin learner --bin actor)
+      [ "$grasp_with_tunnel" = 1 ] && wanted+=(--bin grasp-tunnel)
+      (cd "$repo" && cargo build --release --locked "${wanted[@]}" >&2)
     fi
   fi
   [ -x "$bin/learner" ] && [ -x "$bin/actor" ] || { echo "$grasp_script: no learner/actor binaries in $bin" >&2; exit 2; }
+  if [ "$grasp_with_tunnel" = 1 ] && [ ! -x "$bin/grasp-tunnel" ]; then
+    echo "$grasp_script: no grasp-tunnel binary in $bin" >&2
+    exit 2
+  fi
   (cd "$bin" && pwd)
 }
 
@@ -168,6 +180,15 @@ grasp_start_actor() {
   grasp_actor_pid[id]=$!
   grasp_clock_ms
   grasp_actor_started_ms[id]=$grasp_now_ms
+}
+
+# grasp_start_tunnel ARG...: this host's `grasp-tunnel` of the run with
+# ARG... added (--listen/--connect ...); its log appended to logs/tunnel.log.
+# Sets grasp_tunnel_pid.
+grasp_start_tunnel() {
+  grasp_spawn /dev/null "$logs/tunnel.log" "$bin/grasp-tunnel" --log-format json \
+    --config "$config" --run-id "$run_id" "$@"
+  grasp_tunnel_pid=$!
 }
 
 # grasp_alive PID...: true while one of them runs (ended children are

@@ -3,6 +3,8 @@
 #
 #   deploy/run_local.sh [--actors N] [--config FILE] [--run-dir DIR] [--iterations N] [--seed N]
 #                       [--solver-iterations N] [--resume] [--bin DIR]
+#                       [--listen ENDPOINT]... [--connect ENDPOINT]... [--run-id ID] [--first-actor N]
+#                       [--host NAME] [--tunnel-arg ARG]...
 #
 # Builds the release binaries on first use (deploy/env.sh provides CPU
 # libtorch), starts one learner and N actors (default 2) on a fresh run id
@@ -24,6 +26,18 @@
 # actor's log. Ctrl-C, SIGTERM or a lost terminal stop every process cleanly
 # and remove the run's shared memory; if this script is killed, the learner
 # and actors get SIGTERM (--exit-with-parent) and stop cleanly by themselves.
+#
+# Across hosts (README, "Actors on other machines"): --listen ENDPOINT (a
+# zenoh endpoint such as tcp/10.0.0.1:7447, repeatable) also starts this
+# host's grasp-tunnel listening there; --connect ENDPOINT starts it
+# connecting to another host's tunnel. A host given --connect and no
+# --listen runs only its actors and the tunnel (no learner) and needs the
+# learner host's --run-id ID; it ends when its actors end (the learner
+# stops them). --first-actor N numbers this host's actors N, N+1, ...
+# (unique in the run); --host NAME is the host name the actors' batches
+# carry (default: the machine's); --tunnel-arg ARG passes ARG on to
+# grasp-tunnel (TLS: --tunnel-arg --tls-root-ca --tunnel-arg FILE ...). A
+# tunnel that ends with a status but 0 is started again after 1 s.
 set -euo pipefail
 umask 077
 repo="$(cd "$(dirname "$0")/.." && pwd)"
@@ -40,9 +54,21 @@ actors=2
 config="$repo/assets/config/fast.toml"
 run_dir="" iterations="" seed="" bin="" solver_iterations=""
 resume=0
+listen=() connect=() tunnel_args=() given_run_id="" first_actor=0 host=""
 grasp_own_flag() {
+  [ $# -ge 2 ] || case "$1" in --listen | --connect | --run-id | --first-actor | --host | --tunnel-arg) grasp_bad_usage "$1 needs a value" ;; esac
   case "$1" in
     --resume) resume=1 ;;
+    --listen) listen+=("$2"); grasp_used=2 ;;
+    --connect) connect+=("$2"); grasp_used=2 ;;
+    --tunnel-arg) tunnel_args+=("$2"); grasp_used=2 ;;
+    --run-id) given_run_id="$2"; grasp_used=2 ;;
+    --host) host="$2"; grasp_used=2 ;;
+    --first-actor)
+      grasp_non_negative_int "$1" "$2"
+      first_actor="$2"
+      grasp_used=2
+      ;;
     --solver-iterations)
       [ $# -ge 2 ] || grasp_bad_usage "$1 needs a value"
       grasp_positive_int "$1" "$2"
@@ -54,7 +80,19 @@ grasp_own_flag() {
 }
 grasp_parse_flags "--actors --config --run-dir --iterations --seed --bin" "$@"
 grasp_check_flags
+# Only actors and the tunnel here: the learner is on the host connected to.
+actors_only=0
+[ ${#connect[@]} -gt 0 ] && [ ${#listen[@]} -eq 0 ] && actors_only=1
+if [ "$actors_only" = 1 ] && [ -z "$given_run_id" ]; then
+  grasp_bad_usage "--connect without --listen runs actors for another host's learner: give its --run-id"
+fi
+tunnel=0
+[ $((${#listen[@]} + ${#connect[@]})) -gt 0 ] && tunnel=1
+[ "$tunnel" = 1 ] && grasp_with_tunnel=1
 grasp_setup_run local
+if [ -n "$given_run_id" ]; then
+  run_id="$given_run_id"
+fi
 
 learner_args=(--progress text)
 [ -n "$iterations" ] && learner_args+=(--iterations "$iterations")
@@ -62,17 +100,30 @@ learner_args=(--progress text)
 [ "$resume" = 1 ] && learner_args+=(--resume)
 actor_args=()
 [ -n "$seed" ] && actor_args=(--seed "$seed")
+[ -n "$host" ] && actor_args+=(--host "$host")
 if [ -n "$solver_iterations" ]; then
   learner_args+=(--solver-iterations "$solver_iterations")
   actor_args+=(--solver-iterations "$solver_iterations")
 fi
 
-echo "$grasp_script: run $run_id, $actors actors, config $config, logs in $logs/" >&2
+actor_ids=()
+for ((i = 0; i < actors; i++)); do actor_ids+=($((first_actor + i))); done
+tunnel_flags=("${tunnel_args[@]}")
+for e in "${listen[@]}"; do tunnel_flags+=(--listen "$e"); done
+for e in "${connect[@]}"; do tunnel_flags+=(--connect "$e"); done
+
+echo "$grasp_script: run $run_id, $actors actors (ids ${actor_ids[*]}), config $config, logs in $logs/" >&2
 # This invocation's logs: the restarts of its actors append to them.
 : >"$logs/progress.txt"
-: >"$logs/learner.log"
-grasp_start_learner "${learner_args[@]}"
-for ((i = 0; i < actors; i++)); do
+if [ "$tunnel" = 1 ]; then
+  : >"$logs/tunnel.log"
+  grasp_start_tunnel "${tunnel_flags[@]}"
+fi
+if [ "$actors_only" = 0 ]; then
+  : >"$logs/learner.log"
+  grasp_start_learner "${learner_args[@]}"
+fi
+for i in "${actor_ids[@]}"; do
   : >"$logs/actor-$i.json"
   : >"$logs/actor-$i.log"
   grasp_start_actor "$i" "" "${actor_args[@]}"
@@ -107,7 +158,7 @@ declare -a restart_due_ms=() backoff_s=() ended=()
 supervise_actors() {
   local i status ran_s
   grasp_clock_ms
-  for ((i = 0; i < actors; i++)); do
+  for i in "${actor_ids[@]}"; do
     [ -n "${ended[i]:-}" ] && continue
     if [ -n "${restart_due_ms[i]:-}" ]; then
       if [ "$grasp_now_ms" -ge "${restart_due_ms[i]}" ]; then
@@ -133,9 +184,55 @@ supervise_actors() {
   done
 }
 
+# The tunnel: started again 1 s after it ends with a status but 0.
+tunnel_due_ms=""
+supervise_tunnel() {
+  [ "$tunnel" = 1 ] || return 0
+  grasp_clock_ms
+  if [ -n "$tunnel_due_ms" ]; then
+    if [ "$grasp_now_ms" -ge "$tunnel_due_ms" ]; then
+      tunnel_due_ms=""
+      grasp_start_tunnel "${tunnel_flags[@]}"
+      echo "$grasp_script: tunnel restarted (pid $grasp_tunnel_pid)" >&2
+    fi
+    return 0
+  fi
+  grasp_alive "$grasp_tunnel_pid" && return 0
+  local status=0
+  wait "$grasp_tunnel_pid" 2>/dev/null || status=$?
+  if [ "$status" = 0 ]; then tunnel=0; return 0; fi
+  echo "$grasp_script: the tunnel (pid $grasp_tunnel_pid) exited with status $status; restarting it in 1 s (see $logs/tunnel.log)" >&2
+  tunnel_due_ms=$((grasp_now_ms + 1000))
+}
+
+# actors_running: true while an actor of this host runs or is due to restart.
+actors_running() {
+  local i
+  for i in "${actor_ids[@]}"; do
+    [ -n "${ended[i]:-}" ] && continue
+    [ -n "${restart_due_ms[i]:-}" ] && return 0
+    grasp_alive "${grasp_actor_pid[i]}" && return 0
+  done
+  return 1
+}
+
+if [ "$actors_only" = 1 ]; then
+  # No learner here: this host's part ends when its actors have (the
+  # learner's stop ends them with status 0).
+  while actors_running; do
+    supervise_actors
+    supervise_tunnel
+    sleep 0.2
+  done
+  grasp_cleanup
+  echo "$grasp_script: every actor of this host ended" >&2
+  exit 0
+fi
+
 while grasp_alive "$grasp_learner_pid"; do
   show_progress
   supervise_actors
+  supervise_tunnel
   sleep 0.2
 done
 status=0

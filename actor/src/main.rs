@@ -36,7 +36,7 @@ use grasp_protocol::evaluation::EvaluationRequest;
 use grasp_protocol::logging::{self, LogArgs};
 use grasp_protocol::process::{ExitWithParentError, ProcessArgs};
 use grasp_protocol::seeds::SeedSet;
-use grasp_protocol::transport::{ConnectError, RunId};
+use grasp_protocol::transport::{ConnectError, HostName, RunId};
 
 #[derive(Parser)]
 #[command(name = "actor", version, about = "grasp's actor: rapier episodes of a UR-10 picking a cuboid")]
@@ -137,6 +137,10 @@ enum Command {
         /// so that the run records it).
         #[arg(long)]
         solver_iterations: Option<u32>,
+        /// The host name the actor's batches carry, which the learner's logs
+        /// and `batches.jsonl` show (default: this machine's host name).
+        #[arg(long)]
+        host: Option<String>,
     },
     /// Prints the simulation's benchmark lines (physics_step_us, control_step_us, env_steps_per_s).
     Bench {
@@ -302,12 +306,13 @@ fn run(command: Command) -> anyhow::Result<()> {
             println!("{}", serde_json::to_string(&report)?);
             Ok(())
         }
-        Command::Run { config, run_id, actor_id, seed, solver_iterations } => {
+        Command::Run { config, run_id, actor_id, seed, solver_iterations, host } => {
             let config = load_config(&config)?
                 .with_overrides(&Overrides { solver_iterations, ..Overrides::default() })
                 .map_err(|e| BadInput(e.to_string()))?;
             let run = RunId::new(&run_id).map_err(|e| BadInput(e.to_string()))?;
-            let settings = ActorSettings { run, actor_id, seed: seed.unwrap_or(config.training.actor_seed) };
+            let host = host.map(|h| HostName::new(&h).map_err(|e| BadInput(format!("--host: {e}")))).transpose()?;
+            let settings = ActorSettings { run, actor_id, seed: seed.unwrap_or(config.training.actor_seed), host };
             let report = grasp_actor::run::run(&config, &settings).map_err(|e| match e {
                 ActorRunError::Connect(ConnectError::ActorId { .. })
                 | ActorRunError::Environment(EnvError::Range(_)) => anyhow::Error::from(BadInput(e.to_string())),

@@ -36,7 +36,7 @@ use grasp_protocol::evaluation::EvaluationRequest;
 use grasp_protocol::policy::{gaussian_log_prob, PolicyBuildError, PolicyScratch, PolicySnapshot};
 use grasp_protocol::seeds::SeedSet;
 use grasp_protocol::transport::{
-    ActorPort, ConnectError, Control, EpisodeSummary, EvalResult, LoanBatchError, PublishBatchError,
+    ActorPort, ConnectError, Control, EpisodeSummary, EvalResult, HostName, LoanBatchError, PublishBatchError,
     PublishEvalResultError, ReceiveMessageError, ReceivedWeights, RunId, StepEnd, WaitError, Wake, WriteBatchError,
 };
 use rand::{Rng, SeedableRng};
@@ -57,6 +57,8 @@ pub struct ActorSettings {
     pub actor_id: u32,
     /// Seed of the sampling noise and the training episodes.
     pub seed: u64,
+    /// The host name its batches carry (`None`: this machine's).
+    pub host: Option<HostName>,
 }
 
 /// Why the actor ended.
@@ -178,7 +180,10 @@ struct Actor {
 
 impl Actor {
     fn new(config: &Config, settings: &ActorSettings, started: Instant) -> Result<Self, ActorRunError> {
-        let port = ActorPort::connect(config, &settings.run, settings.actor_id)?;
+        let port = match settings.host {
+            Some(host) => ActorPort::connect_on(config, &settings.run, settings.actor_id, host)?,
+            None => ActorPort::connect(config, &settings.run, settings.actor_id)?,
+        };
         let mut env = Environment::new(config)?;
         let training_seeds = SeedSet::training(settings.seed, settings.actor_id);
         env.reset(training_seeds.episode_seed(0));
@@ -220,6 +225,10 @@ impl Actor {
         let gone_after = Duration::from_secs_f64(self.config.training.learner_gone_timeout_s);
         let mut learner_last_seen = Instant::now();
         let mut learner_was_connected = false;
+        // Idle with weights this long: tell the learner again that this
+        // actor is here (a learner on another host cannot see its node).
+        let announce_after = Duration::from_secs_f64(self.config.tunnel.remote_actor_timeout_s / 4.0);
+        let mut idle_since = Instant::now();
         tracing::info!(actor_id = self.id, "waiting for the learner's weights");
         loop {
             if self.port.termination_requested() {
@@ -270,7 +279,17 @@ impl Actor {
             }
             if self.quota.remaining > 0 && self.policy.is_some() && learner {
                 self.collect_fragment()?;
+                idle_since = Instant::now();
                 continue;
+            }
+            if self.policy.is_some() && learner && idle_since.elapsed() >= announce_after {
+                tracing::debug!(
+                    actor_id = self.id,
+                    idle_s = idle_since.elapsed().as_secs_f64(),
+                    "idle; telling the learner"
+                );
+                self.port.announce();
+                idle_since = Instant::now();
             }
             let start = Instant::now();
             let wake = self.port.wait(IDLE_WAIT)?;

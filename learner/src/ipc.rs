@@ -93,6 +93,12 @@ pub struct IpcSource {
     /// The actors alive at the last look, and when that was.
     live: BTreeSet<u32>,
     live_checked: Option<Instant>,
+    /// Actors ever in this host's iceoryx2 node list (local actors).
+    local_ever: BTreeSet<u32>,
+    /// Per actor: when its last batch came, and from which host.
+    heard: BTreeMap<u32, (Instant, String)>,
+    /// [`LearnerPort::joins`] at the last collect request.
+    joins_seen: u64,
     next_request_id: u64,
     actors_seen: BTreeSet<u32>,
     last_batch_actors: BTreeSet<u32>,
@@ -122,6 +128,9 @@ impl IpcSource {
             owed: BTreeMap::new(),
             live: BTreeSet::new(),
             live_checked: None,
+            local_ever: BTreeSet::new(),
+            heard: BTreeMap::new(),
+            joins_seen: 0,
             next_request_id: 1,
             actors_seen: BTreeSet::new(),
             last_batch_actors: BTreeSet::new(),
@@ -269,8 +278,15 @@ impl IpcSource {
             let received = self.port.receive().map_err(|e| self.error(format!("receiving a batch failed: {e}")))?;
             let Some(batch) = received else { return Ok(()) };
             let h = batch.header();
+            let host = batch.host().to_owned();
+            let known = self.heard.insert(h.actor_id, (Instant::now(), host.clone()));
+            if known.is_none_or(|(_, was)| was != host) {
+                tracing::info!(actor_id = h.actor_id, host = %host, "batches from this actor's host");
+            }
             let id = BatchId {
                 actor_id: h.actor_id,
+                host,
+                latency_ms: batch.latency_ms(),
                 port: batch.port_id(),
                 sequence: h.sequence,
                 policy_version: h.policy_version,
@@ -309,15 +325,32 @@ impl IpcSource {
             .map_err(|e| self.error(format!("cannot send an evaluation request: {e}")))
     }
 
-    /// The actors alive now (iceoryx2's node list), looked at most every
-    /// `transport.cleanup_interval_ms`, or now when `force`d.
+    /// The actors alive now, looked at most every
+    /// `transport.cleanup_interval_ms`, or now when `force`d: this host's
+    /// (iceoryx2's node list) and the remote ones, which that list cannot
+    /// show (they reach this host through a tunnel): an actor never listed
+    /// here whose last batch came within `tunnel.remote_actor_timeout_s`.
     fn live_actors(&mut self, force: bool) -> &BTreeSet<u32> {
         let interval = Duration::from_millis(self.config.transport.cleanup_interval_ms);
         if force || self.live_checked.is_none_or(|t| t.elapsed() >= interval) {
-            self.live = self.port.live_actor_ids();
+            let local = self.port.live_actor_ids();
+            self.local_ever.extend(local.iter().copied());
+            let remote = self.remote_actors(true);
+            self.live = local.into_iter().chain(remote).collect();
             self.live_checked = Some(Instant::now());
         }
         &self.live
+    }
+
+    /// Actors never in this host's node list that sent batches: those heard
+    /// within `tunnel.remote_actor_timeout_s` if `recent`, else those not.
+    fn remote_actors(&self, recent: bool) -> Vec<u32> {
+        let timeout = Duration::from_secs_f64(self.config.tunnel.remote_actor_timeout_s);
+        self.heard
+            .iter()
+            .filter(|(a, (at, _))| !self.local_ever.contains(a) && (at.elapsed() < timeout) == recent)
+            .map(|(a, _)| *a)
+            .collect()
     }
 
     /// Asks for the batches still missing for `version`. Synchronous: the
@@ -337,7 +370,18 @@ impl IpcSource {
             let batches = missing_steps.div_ceil(per_batch).max(1) as u64;
             let live: Vec<u32> = self.live_actors(true).iter().copied().collect();
             let newcomer = live.iter().any(|a| !self.actors_seen.contains(a));
-            if broadcast || live.is_empty() || newcomer {
+            // A remote actor that went silent (a tunnel or link down) is
+            // not alive any more; only a request to every actor reaches it
+            // when it is back.
+            let lapsed = self.remote_actors(false);
+            if !lapsed.is_empty() {
+                tracing::debug!(?lapsed, "remote actors silent for tunnel.remote_actor_timeout_s; asking every actor");
+            }
+            // Someone joined since the last request: maybe a remote actor,
+            // which no node list shows before its first batch.
+            let joined = self.port.joins() != self.joins_seen && self.port.tunnel_present();
+            self.joins_seen = self.port.joins();
+            if broadcast || live.is_empty() || newcomer || joined || !lapsed.is_empty() {
                 let each = batches.div_ceil(live.len().max(1) as u64);
                 self.port.send_collect(every, version, each).map_err(|e| send_error(self, e))?;
                 self.owed = live.iter().map(|&a| (a, each)).collect();

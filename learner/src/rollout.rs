@@ -91,13 +91,23 @@ impl RolloutBatch {
 
 /// Which received batch a fragment came from, as `DIR/batches.jsonl`
 /// records it: a batch is named by its sender's port and sequence number.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BatchId {
     /// The actor's id in the run.
     pub actor_id: u32,
-    /// The sending port's iceoryx2 id: one per actor process (a restarted
-    /// actor has a new one and starts its sequence over).
+    /// The sending port's id (`BatchHeader::port_id`, hex): one per actor
+    /// process (a restarted actor has a new one and starts its sequence over).
     pub port: String,
+    /// The host the actor ran on (empty in records written before hosts
+    /// were recorded).
+    #[serde(default)]
+    pub host: String,
+    /// From the actor's send to the learner's receive (ms), on the two
+    /// processes' monotonic clocks: a latency when they share one (one
+    /// machine, as in `deploy/two_hosts.sh`); across machines it also holds
+    /// the clocks' offset. 0 in records written before it was recorded.
+    #[serde(default)]
+    pub latency_ms: f64,
     /// The batch's sequence number from that port.
     pub sequence: u64,
     /// The weights version that produced it.

@@ -44,6 +44,8 @@ impl RolloutSource for FailingSource {
             .map(|(i, f)| BatchId {
                 actor_id: f.actor_id,
                 port: format!("port-{}", f.actor_id),
+                host: "test".into(),
+                latency_ms: 0.0,
                 sequence: self.collects * 100 + i as u64,
                 policy_version: f.policy_versions[0],
                 transitions: f.log_probs.len() as u64,

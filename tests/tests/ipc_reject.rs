@@ -15,8 +15,9 @@ fn corrupted_and_foreign_batches_are_rejected_and_counted() {
     let dir = tempfile::tempdir().unwrap();
     let config = write_test_config(dir.path(), &[]);
     let run = unique_run_id("reject");
-    let kinds = "valid,fingerprint,nan,infinite,action,dim,count,short,flags,episodes,future,actor_id,valid,duplicate";
-    let mut learner = ipc_peer("learner", &config, &run, &["learner", "--accepted", "2", "--rejected", "12"]);
+    let kinds =
+        "valid,fingerprint,nan,infinite,action,dim,count,short,flags,episodes,future,actor_id,valid,duplicate,host,port0";
+    let mut learner = ipc_peer("learner", &config, &run, &["learner", "--accepted", "2", "--rejected", "14"]);
     learner.next_event("ready", LIMIT);
     let mut forger = ipc_peer("forger", &config, &run, &["forger", "--id", "0", "--kinds", kinds]);
 
@@ -34,15 +35,16 @@ fn corrupted_and_foreign_batches_are_rejected_and_counted() {
         ("actor_id", 1),
         ("duplicate", 1),
         ("stale_policy", 0),
+        ("origin", 2),
     ];
     for (kind, n) in expected {
         assert_eq!(rejected[kind], n, "rejected {kind}: {summary}");
     }
-    assert_eq!(summary["rejected_total"], 12, "{summary}");
+    assert_eq!(summary["rejected_total"], 14, "{summary}");
     // Each rejection was logged with its reason.
     assert_eq!(learner.wait(LIMIT), Some(0), "{}", learner.stderr());
     let log = learner.stderr();
-    assert_eq!(log.matches("rejected a batch").count(), 12, "{log}");
+    assert_eq!(log.matches("rejected a batch").count(), 14, "{log}");
     assert!(log.contains("another build or observation preset"), "{log}");
     forger.say("exit");
     assert_eq!(forger.wait(LIMIT), Some(0), "{}", forger.stderr());

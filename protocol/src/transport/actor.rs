@@ -24,13 +24,17 @@ use super::error::{
     ReceiveMessageError, WaitError, WriteBatchError,
 };
 use super::messages::{
-    BatchHeader, ControlKind, ControlMessage, EpisodeStats, EvalResult, NormaliserStats, RenderHeader, Transition,
-    WeightsHeader, MAX_TRUNCATIONS_PER_BATCH,
+    BatchHeader, ControlKind, ControlMessage, EpisodeStats, EvalResult, HostName, NormaliserStats, RenderHeader,
+    Transition, WeightsHeader, MAX_TRUNCATIONS_PER_BATCH,
 };
 use super::node::{actor_node_name, iceoryx2_config, open_node, RunId, RunNode};
 use super::services::{event, name, Contract, RunServices};
 use super::validate::{check_weights, RejectCounts};
 use super::wait::{Wake, WakeupListener};
+
+/// How long a publish blocked on a full queue retries without sleeping,
+/// and how long it sleeps between retries after that.
+const BACKPRESSURE_SPIN: Duration = Duration::from_millis(1);
 
 /// How an episode that ended at a step went (for the batch's statistics).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -165,6 +169,10 @@ pub struct ActorPort {
     renders: Publisher<ipc::Service, [u8], RenderHeader>,
     cleaner: Cleaner,
     next_sequence: u64,
+    /// [`BatchHeader::port_id`] of this port's batches.
+    port_id: u64,
+    /// [`BatchHeader::host`] of this port's batches.
+    host: HostName,
     stats: ActorStats,
     // Fields drop in declaration order: the ports above, then the services
     // they were made from, then the node (iceoryx2 needs that order; the
@@ -177,7 +185,14 @@ impl ActorPort {
     /// Connects actor `actor_id` (`0..transport.max_actors`) to run `run`.
     /// Fails with [`ServiceOpenError::ForeignProtocol`](super::ServiceOpenError)
     /// if the run's services were made by a process with another protocol.
+    /// Its batches name this machine's host name ([`HostName::this_host`]).
     pub fn connect(config: &Config, run: &RunId, actor_id: u32) -> Result<Self, ConnectError> {
+        let host = HostName::this_host().map_err(ConnectError::Host)?;
+        Self::connect_on(config, run, actor_id, host)
+    }
+
+    /// [`connect`](Self::connect), naming `host` as the actor's host in its batches.
+    pub fn connect_on(config: &Config, run: &RunId, actor_id: u32, host: HostName) -> Result<Self, ConnectError> {
         let contract = Contract::new(config);
         let t = &contract.transport;
         if u64::from(actor_id) >= t.max_actors {
@@ -198,9 +213,16 @@ impl ActorPort {
                 .allocation_strategy(AllocationStrategy::Static)
                 .max_loaned_samples(1)
                 // Wait for room while the learner is busy, but not past the
-                // timeout (a dead learner) nor past Ctrl-C.
+                // timeout (a dead learner) nor past Ctrl-C. iceoryx2 calls
+                // this in a loop: after the first millisecond each retry
+                // sleeps one, so a queue that stays full (a learner busy
+                // with an update, a host's tunnel gone until it is cleaned)
+                // costs about 1 % of a core, not a spinning one.
                 .set_backpressure_handler(move |info: &iceoryx2::port::BackpressureInfo| {
                     if info.elapsed_time < timeout && !SignalHandler::termination_requested() {
+                        if info.elapsed_time >= BACKPRESSURE_SPIN {
+                            std::thread::sleep(BACKPRESSURE_SPIN);
+                        }
                         BackpressureAction::Retry
                     } else {
                         BackpressureAction::DiscardDataAndFail
@@ -261,7 +283,15 @@ impl ActorPort {
         if let Err(e) = learner_notifier.notify_with_custom_event_id(event::PEER_JOINED) {
             tracing::warn!(actor_id, error = ?e, "cannot tell the learner this actor joined");
         }
-        tracing::info!(run = %run, actor_id, fingerprint = format_args!("{:016x}", contract.fingerprint), "actor connected");
+        let port_id = port_id_of(&publisher.id().to_string());
+        tracing::info!(
+            run = %run,
+            actor_id,
+            %host,
+            port_id = format_args!("{port_id:016x}"),
+            fingerprint = format_args!("{:016x}", contract.fingerprint),
+            "actor connected"
+        );
         Ok(Self {
             actor_id,
             contract,
@@ -275,6 +305,8 @@ impl ActorPort {
             renders,
             cleaner,
             next_sequence: 0,
+            port_id,
+            host,
             stats: ActorStats::default(),
             services,
             node,
@@ -507,6 +539,16 @@ impl ActorPort {
         Ok(())
     }
 
+    /// Tells the learner this actor is here and idle (the join wake-up,
+    /// [`event::PEER_JOINED`]). A learner on another host cannot see this
+    /// actor's node; an actor that no request reached for a while says so
+    /// again, and the learner's next request then goes to every actor.
+    pub fn announce(&self) {
+        if let Err(e) = self.learner_notifier.notify_with_custom_event_id(event::PEER_JOINED) {
+            tracing::debug!(actor_id = self.actor_id, error = ?e, "cannot tell the learner this actor is idle");
+        }
+    }
+
     /// True once SIGINT or SIGTERM arrived (iceoryx2 catches them). Check
     /// it between steps; cheap.
     pub fn termination_requested(&self) -> bool {
@@ -658,6 +700,9 @@ impl BatchWriter<'_> {
         header.episodes = episodes;
         header.final_observation = final_observation;
         header.loan_time_ns = loan_time_ns;
+        header.port_id = port.port_id;
+        header.host = port.host;
+        header.send_time_ns = monotonic_ns();
         // SAFETY: slots 0..len were written by `push`, the rest just above.
         let sample = unsafe { sample.assume_init() };
         let delivered = sample.send().map_err(|cause| PublishBatchError::Send { actor_id, sequence, cause })?;
@@ -675,6 +720,13 @@ impl BatchWriter<'_> {
         }
         Ok(sequence)
     }
+}
+
+/// [`BatchHeader::port_id`] of the publisher whose iceoryx2 id reads `id`: a hash, never 0.
+fn port_id_of(id: &str) -> u64 {
+    let mut h = crate::hash::Fnv1a64::new();
+    h.write_field(id.as_bytes());
+    h.finish().max(1)
 }
 
 /// `values` (the preset's dimension) padded with zeros.

@@ -162,6 +162,15 @@ pub enum ConnectError {
     /// The node could not be opened.
     #[error(transparent)]
     Node(#[from] NodeOpenError),
+    /// This machine's host name cannot go into a batch (give one, e.g. `actor run --host NAME`).
+    #[error("{0}; give the actor a host name (actor run --host NAME)")]
+    Host(#[source] super::messages::HostNameError),
+    /// Another learner of the run is alive.
+    #[error("run {run}: another learner serves this run (a node named learner is alive)")]
+    LearnerRunning {
+        /// The run.
+        run: String,
+    },
     /// A service could not be opened; a foreign protocol is refused here.
     #[error("run {run}: {source}")]
     Service {

@@ -8,13 +8,15 @@ use crate::config::{ObservationPreset, ACTION_DIM, MAX_OBSERVATION_DIM};
 use crate::evaluation::{EndCounts, EvaluationTotals};
 use crate::hash::Fnv1a64;
 
+#[cfg(test)]
+use super::messages::HOST_NAME_BYTES;
 use super::messages::{
     BatchHeader, ControlKind, ControlMessage, EpisodeStats, EvalResult, NormaliserStats, RenderHeader, Transition,
     WeightsHeader, GIF_SIGNATURE, MAX_TRUNCATIONS_PER_BATCH,
 };
 
 /// Bumped by hand when a field's meaning changes without its layout changing.
-pub const PROTOCOL_VERSION: u64 = 5;
+pub const PROTOCOL_VERSION: u64 = 6;
 
 /// The fingerprint of this build's message layouts for `preset`.
 pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
@@ -40,7 +42,7 @@ pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
     layout!(Transition; observation, action, log_prob, reward, terminal, truncated, reserved);
     layout!(EpisodeStats; episodes, successes, return_sum, length_sum_steps);
     layout!(BatchHeader; fingerprint, actor_id, observation_dim, sequence, policy_version, transitions, truncations,
-        episodes, final_observation, loan_time_ns, truncated_next_observations);
+        episodes, final_observation, loan_time_ns, truncated_next_observations, send_time_ns, port_id, host);
     layout!(NormaliserStats; count, clip, epsilon, enabled, reserved, mean, var);
     layout!(WeightsHeader; fingerprint, policy_version, weight_layout, weight_count, normaliser, loan_time_ns);
     layout!(ControlMessage; fingerprint, sequence, kind, actor_id, policy_version, count, request_id, first_episode,
@@ -71,9 +73,9 @@ mod tests {
     /// dimension or [`PROTOCOL_VERSION`] fails here until the pin is
     /// updated, so none goes unnoticed.
     const PINNED: [(ObservationPreset, u64); 3] = [
-        (ObservationPreset::Report, 0x806a_93bf_9e95_29eb),
-        (ObservationPreset::Full, 0xdede_b606_92da_fcd6),
-        (ObservationPreset::Robust, 0x6ed8_00fb_2b96_fcab),
+        (ObservationPreset::Report, 0x2e93_355c_a1f2_333b),
+        (ObservationPreset::Full, 0x2e65_aba0_6e63_6d9a),
+        (ObservationPreset::Robust, 0x83b1_4c84_a234_f5c7),
     ];
 
     #[test]
@@ -104,7 +106,13 @@ mod tests {
         assert_eq!(size_of::<EpisodeStats>(), 24);
         assert_eq!(
             size_of::<BatchHeader>(),
-            40 + 24 + 4 * MAX_OBSERVATION_DIM + 8 + 4 * MAX_OBSERVATION_DIM * MAX_TRUNCATIONS_PER_BATCH
+            40 + 24
+                + 4 * MAX_OBSERVATION_DIM
+                + 8
+                + 4 * MAX_OBSERVATION_DIM * MAX_TRUNCATIONS_PER_BATCH
+                + 8
+                + 8
+                + HOST_NAME_BYTES
         );
         assert_eq!(size_of::<NormaliserStats>(), 32 + 8 * MAX_OBSERVATION_DIM);
         assert_eq!(size_of::<WeightsHeader>(), 32 + size_of::<NormaliserStats>() + 8);

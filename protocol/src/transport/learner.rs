@@ -4,7 +4,6 @@
 use std::collections::{BTreeSet, HashMap};
 use std::time::{Duration, Instant};
 
-use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
@@ -23,7 +22,7 @@ use super::error::{
 use super::messages::{
     BatchHeader, ControlKind, ControlMessage, EvalResult, NormaliserStats, RenderHeader, Transition, WeightsHeader,
 };
-use super::node::{actor_id_of_node, iceoryx2_config, open_node, RunId, RunNode, LEARNER_NODE_NAME};
+use super::node::{actor_id_of_node, iceoryx2_config, open_node, RunId, RunNode, LEARNER_NODE_NAME, TUNNEL_NODE_NAME};
 use super::services::{event, name, Contract, RunServices};
 use super::validate::{check_batch, check_render, copy_finite, BatchRules, Reject, RejectCounts, RejectKind};
 use super::wait::{Wake, WakeupListener};
@@ -46,11 +45,22 @@ impl ReceivedBatch {
         &self.sample.payload()[..self.header().transitions as usize]
     }
 
-    /// The sending actor port's iceoryx2 id: unique per actor process, so
-    /// (port id, [`BatchHeader::sequence`]) names a batch across actor
-    /// restarts (a restarted actor starts its sequence over).
+    /// The sending actor port ([`BatchHeader::port_id`], hex): unique per
+    /// actor process, also through a tunnel, so (port id,
+    /// [`BatchHeader::sequence`]) names a batch across actor restarts (a
+    /// restarted actor starts its sequence over).
     pub fn port_id(&self) -> String {
-        self.sample.origin().to_string()
+        format!("{:016x}", self.header().port_id)
+    }
+
+    /// Milliseconds from the actor's send to now ([`BatchHeader::send_time_ns`]).
+    pub fn latency_ms(&self) -> f64 {
+        monotonic_ns().saturating_sub(self.header().send_time_ns) as f64 / 1e6
+    }
+
+    /// The actor's host (checked on arrival).
+    pub fn host(&self) -> &str {
+        self.header().host.as_str()
     }
 
     /// Nanoseconds since the actor loaned the batch (same-host monotonic clock).
@@ -136,7 +146,7 @@ pub struct LearnerStats {
 
 #[derive(Debug, Clone, Copy)]
 struct ActorTrack {
-    origin: UniquePublisherId,
+    origin: u64,
     next_sequence: u64,
 }
 
@@ -158,6 +168,8 @@ pub struct LearnerPort {
     control_sequence: u64,
     actors: HashMap<u32, ActorTrack>,
     stats: LearnerStats,
+    /// Join wake-ups seen ([`event::PEER_JOINED`]).
+    joins: u64,
     // Fields drop in declaration order: the ports above, then the services
     // they were made from, then the node (iceoryx2 needs that order; the
     // node, if the run's last, takes the run's last file in /dev/shm along).
@@ -174,6 +186,9 @@ impl LearnerPort {
         let contract = Contract::new(config);
         let t = &contract.transport;
         let node = open_node(t, run, LEARNER_NODE_NAME)?;
+        if node_census(node.config()).alive.iter().filter(|n| *n == LEARNER_NODE_NAME).count() > 1 {
+            return Err(ConnectError::LearnerRunning { run: run.to_string() });
+        }
         let mut cleaner = Cleaner::new(iceoryx2_config(t, run), Duration::from_millis(t.cleanup_interval_ms));
         let service_err = |source| ConnectError::Service { run: run.to_string(), source };
         let port_err = |source| ConnectError::Port { run: run.to_string(), source };
@@ -233,6 +248,7 @@ impl LearnerPort {
             control_sequence: 0,
             actors: HashMap::new(),
             stats: LearnerStats::default(),
+            joins: 0,
             services,
             node,
         })
@@ -312,15 +328,16 @@ impl LearnerPort {
     fn check(&mut self, sample: &Sample<ipc::Service, [Transition], BatchHeader>) -> Result<(), Reject> {
         let header = sample.user_header();
         check_batch(header, sample.payload(), &self.rules, self.current_version)?;
-        self.track_sequence(header, sample.origin())
+        self.track_sequence(header)
     }
 
     /// Sequence numbers per actor port: a repeat is rejected, a gap counted
     /// as lost; a new publisher for an actor id (a restart) starts over.
-    fn track_sequence(&mut self, header: &BatchHeader, origin: UniquePublisherId) -> Result<(), Reject> {
+    fn track_sequence(&mut self, header: &BatchHeader) -> Result<(), Reject> {
+        let origin = header.port_id;
         let track = self.actors.entry(header.actor_id).or_insert(ActorTrack { origin, next_sequence: 0 });
         if track.origin != origin {
-            tracing::info!(actor_id = header.actor_id, "actor restarted: a new port publishes under its id");
+            tracing::info!(actor_id = header.actor_id, host = %header.host, "actor restarted: a new port publishes under its id");
             self.stats.actor_restarts += 1;
             *track = ActorTrack { origin, next_sequence: 0 };
         }
@@ -540,6 +557,19 @@ impl LearnerPort {
             || self.renders.has_samples().unwrap_or(false)
     }
 
+    /// True if a tunnel to other hosts is alive on this host (its node is
+    /// listed): actors may then be remote, out of the node list's sight.
+    pub fn tunnel_present(&self) -> bool {
+        node_census(self.node.config()).alive.iter().any(|n| n == TUNNEL_NODE_NAME)
+    }
+
+    /// How many times actors joined (wake-ups that a process joined, also
+    /// from other hosts through a tunnel, where the node list cannot show
+    /// them); a process that joined may not have been asked for anything yet.
+    pub fn joins(&self) -> u64 {
+        self.joins
+    }
+
     /// Serves actors that joined since the last call (they get the newest
     /// weights and control history), connects to their batch publishers,
     /// and removes dead processes' resources when due. Non-blocking. [`wait`](Self::wait) and
@@ -577,6 +607,7 @@ impl LearnerPort {
             tracing::debug!(error = %e, "draining wake-ups failed");
         }
         if joined {
+            self.joins += 1;
             self.serve_late_joiners();
         }
     }

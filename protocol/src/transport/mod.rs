@@ -115,8 +115,8 @@ pub use error::{
 pub use fingerprint::{protocol_fingerprint, PROTOCOL_VERSION};
 pub use learner::{LearnerPort, LearnerStats, ReceivedBatch, ReceivedRender};
 pub use messages::{
-    BatchHeader, ControlKind, ControlMessage, EpisodeStats, EvalResult, NormaliserStats, RenderHeader, Transition,
-    WeightsHeader, GIF_SIGNATURE, MAX_TRUNCATIONS_PER_BATCH,
+    BatchHeader, ControlKind, ControlMessage, EpisodeStats, EvalResult, HostName, HostNameError, NormaliserStats,
+    RenderHeader, Transition, WeightsHeader, GIF_SIGNATURE, HOST_NAME_BYTES, MAX_TRUNCATIONS_PER_BATCH,
 };
 pub use node::RunId;
 pub use wait::Wake;

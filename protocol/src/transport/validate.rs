@@ -34,11 +34,13 @@ pub enum RejectKind {
     StalePolicy,
     /// A sequence number this actor port already sent.
     Duplicate,
+    /// The host name field breaks its rules, or the port id is 0.
+    Origin,
 }
 
 impl RejectKind {
     /// Every kind, in counting order.
-    pub const ALL: [RejectKind; 10] = [
+    pub const ALL: [RejectKind; 11] = [
         Self::Fingerprint,
         Self::ActorId,
         Self::Size,
@@ -49,6 +51,7 @@ impl RejectKind {
         Self::FuturePolicy,
         Self::StalePolicy,
         Self::Duplicate,
+        Self::Origin,
     ];
 
     /// The metric name (`transport/rejected_<name>`).
@@ -64,6 +67,7 @@ impl RejectKind {
             Self::FuturePolicy => "future_policy",
             Self::StalePolicy => "stale_policy",
             Self::Duplicate => "duplicate",
+            Self::Origin => "origin",
         }
     }
 
@@ -155,6 +159,12 @@ pub fn check_batch(
                 header.fingerprint, header.actor_id, rules.fingerprint
             ),
         ));
+    }
+    if header.port_id == 0 {
+        return Err(Reject::new(K::Origin, format!("port id 0 from actor {}", header.actor_id)));
+    }
+    if let Err(e) = super::messages::HostName::from_bytes(*header.host.bytes()) {
+        return Err(Reject::new(K::Origin, format!("actor {}: {e}", header.actor_id)));
     }
     if u64::from(header.actor_id) >= rules.max_actors {
         return Err(Reject::new(
@@ -475,8 +485,15 @@ mod tests {
     }
 
     fn good() -> (BatchHeader, Vec<Transition>) {
-        let mut header =
-            BatchHeader { fingerprint: 7, observation_dim: 1, transitions: 4, policy_version: 3, ..Default::default() };
+        let mut header = BatchHeader {
+            fingerprint: 7,
+            observation_dim: 1,
+            transitions: 4,
+            policy_version: 3,
+            port_id: 9,
+            host: crate::transport::HostName::new("host-a").unwrap(),
+            ..Default::default()
+        };
         let mut slice = vec![Transition::ZERO; 4];
         for (i, t) in slice.iter_mut().enumerate() {
             t.observation[0] = i as f32;
@@ -506,6 +523,8 @@ mod tests {
         let (h, s) = good();
         assert_eq!(kind(&BatchHeader { fingerprint: 8, ..h }, &s, Some(3)), RejectKind::Fingerprint);
         assert_eq!(kind(&BatchHeader { actor_id: 2, ..h }, &s, Some(3)), RejectKind::ActorId);
+        assert_eq!(kind(&BatchHeader { port_id: 0, ..h }, &s, Some(3)), RejectKind::Origin);
+        assert_eq!(kind(&BatchHeader { host: Default::default(), ..h }, &s, Some(3)), RejectKind::Origin);
         assert_eq!(kind(&BatchHeader { transitions: 5, ..h }, &s, Some(3)), RejectKind::Size);
         assert_eq!(kind(&BatchHeader { observation_dim: 16, ..h }, &s, Some(3)), RejectKind::Size);
         assert_eq!(kind(&h, &s[..3], Some(3)), RejectKind::Size);
@@ -583,5 +602,21 @@ mod tests {
         c.add(RejectKind::Size);
         c.add(RejectKind::Duplicate);
         assert_eq!((c.get(RejectKind::Size), c.get(RejectKind::Duplicate), c.total()), (2, 1, 3));
+    }
+
+    /// Regression guard: a host field's bytes come from another process
+    /// (through a tunnel, from another machine); bad ones are an `Origin`
+    /// rejection, never a name in the logs.
+    #[test]
+    fn a_batch_with_bad_host_bytes_is_rejected() {
+        use crate::transport::{HostName, HOST_NAME_BYTES};
+        let (h, s) = good();
+        for bad in [b"a\x00b".as_slice(), b"a b", b"\xff\xfe", b"host\n"] {
+            let mut bytes = vec![0u8; HOST_NAME_BYTES];
+            bytes[..bad.len()].copy_from_slice(bad);
+            let host: HostName = serde_json::from_str(&serde_json::to_string(&bytes).unwrap()).unwrap();
+            let reject = check_batch(&BatchHeader { host, ..h }, &s, &rules(), Some(3)).unwrap_err();
+            assert_eq!(reject.kind, RejectKind::Origin, "{bad:?}: {reject}");
+        }
     }
 }

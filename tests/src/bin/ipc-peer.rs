@@ -17,7 +17,8 @@ use grasp_protocol::transport::cleanup::{node_census, remove_run_leftovers};
 use grasp_protocol::transport::node::iceoryx2_config;
 use grasp_protocol::transport::services::{self, Contract};
 use grasp_protocol::transport::{
-    ActorPort, BatchHeader, Control, EpisodeSummary, LearnerPort, NormaliserStats, RunId, StepEnd, Transition, Wake,
+    ActorPort, BatchHeader, Control, EpisodeSummary, HostName, LearnerPort, NormaliserStats, RunId, StepEnd,
+    Transition, Wake, HOST_NAME_BYTES,
 };
 use serde_json::json;
 
@@ -311,6 +312,8 @@ fn forger(config: &Config, run: &RunId, id: u32, kinds: &[String]) -> Result<()>
             sequence,
             policy_version: 1,
             transitions: n as u32,
+            port_id: 0xf0_0000 + u64::from(id),
+            host: HostName::new("forger").expect("a valid host name"),
             ..Default::default()
         };
         let mut t = Transition { action: [0.1, 0.1], log_prob: -1.0, reward: -1.0, ..Transition::ZERO };
@@ -330,6 +333,13 @@ fn forger(config: &Config, run: &RunId, id: u32, kinds: &[String]) -> Result<()>
             "episodes" => header.episodes.episodes = 3,
             "future" => header.policy_version = 1000,
             "actor_id" => header.actor_id = 10_000,
+            // A host name field with a space in it (bytes as another process may send them).
+            "host" => {
+                let mut bytes = vec![0u8; HOST_NAME_BYTES];
+                bytes[..3].copy_from_slice(b"a b");
+                header.host = serde_json::from_value(json!(bytes))?;
+            }
+            "port0" => header.port_id = 0,
             // The same sequence number as the previous (valid) batch.
             "duplicate" => header.sequence = sequence.saturating_sub(1),
             other => bail!("forger: unknown kind {other:?}"),

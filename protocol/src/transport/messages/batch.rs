@@ -26,6 +26,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ACTION_DIM, MAX_OBSERVATION_DIM};
 
+use super::host::HostName;
+
 /// One control step as the actor saw it.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("grasp::Transition")]
@@ -136,6 +138,18 @@ pub struct BatchHeader {
     /// Entry k: the observation the batch's k-th truncated transition led
     /// to (see the module docs); entries from `truncations` on are zero.
     pub truncated_next_observations: [[f32; MAX_OBSERVATION_DIM]; MAX_TRUNCATIONS_PER_BATCH],
+    /// Writer's monotonic clock (ns) just before the send; the learner's
+    /// clock at receipt minus this is the batch's transport latency when
+    /// both share a clock (one machine; across machines it also holds the
+    /// clocks' offset). Only for measurements.
+    pub send_time_ns: u64,
+    /// The writing actor port, as a non-zero 64-bit hash of its iceoryx2
+    /// publisher id: unique per actor process, and the same on every host
+    /// (a tunnel republishes every remote actor's batches under its own
+    /// publisher), so (port id, `sequence`) names a batch across restarts.
+    pub port_id: u64,
+    /// The host the actor runs on (checked on arrival).
+    pub host: HostName,
 }
 
 /// Time-limit cut-offs one batch can carry. The config is refused if a

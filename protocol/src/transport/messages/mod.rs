@@ -5,10 +5,12 @@
 
 mod batch;
 mod control;
+mod host;
 mod render;
 mod weights;
 
 pub use batch::{BatchHeader, EpisodeStats, Transition, MAX_TRUNCATIONS_PER_BATCH};
 pub use control::{ControlKind, ControlMessage, EvalResult};
+pub use host::{HostName, HostNameError, HOST_NAME_BYTES};
 pub use render::{RenderHeader, GIF_SIGNATURE};
 pub use weights::{NormaliserStats, WeightsHeader};

@@ -1,0 +1,210 @@
+#!/usr/bin/env bash
+# One training across two hosts, on one machine: two network namespaces
+# joined by a veth pair (addresses only inside them), each host's processes
+# in their own mount namespace with private tmpfs on /dev/shm and
+# /tmp/iceoryx2 and their own host name, so nothing crosses but the network.
+#
+#   deploy/two_hosts.sh [--config FILE] [--iterations N] [--seed N] [--run-dir DIR] [--bin DIR]
+#                       [--timeout S] [--tunnel-arg ARG]...
+#
+# Host A (host-a) runs the learner, actor 0 and grasp-tunnel listening on its
+# veth address; host B (host-b) runs actor 1 and grasp-tunnel connecting to
+# A; each host through deploy/run_local.sh (--listen / --connect). Defaults:
+# assets/config/fast.toml, 6 iterations, release binaries (built first),
+# a 600 s watchdog. --tunnel-arg ARG goes to both tunnels. Needs root,
+# `ip netns` and `unshare`; without them it exits 2 naming what is missing.
+#
+# Prints `key value` lines (the learner's exit status, both hosts', batches
+# per host from DIR/batches.jsonl, the remote batches' latency from the
+# actor's send to the learner's receive, verify-run's lines) and
+# `two_hosts ok` last when every check held; else `two_hosts failed: ...`
+# and exit 1. Namespaces and processes are removed on every exit.
+set -euo pipefail
+umask 077
+repo="$(cd "$(dirname "$0")/.." && pwd)"
+grasp_script=two_hosts.sh
+# shellcheck source=deploy/lib.sh
+source "$repo/deploy/lib.sh"
+
+actors=1
+config="$repo/assets/config/fast.toml"
+run_dir="" iterations=6 seed="" bin=""
+timeout_s=600
+tunnel_args=()
+grasp_own_flag() {
+  [ $# -ge 2 ] || case "$1" in --timeout | --tunnel-arg) grasp_bad_usage "$1 needs a value" ;; esac
+  case "$1" in
+    --timeout) grasp_positive_int "$1" "$2"; timeout_s="$2"; grasp_used=2 ;;
+    --tunnel-arg) tunnel_args+=("$2"); grasp_used=2 ;;
+    *) return 1 ;;
+  esac
+}
+grasp_parse_flags "--config --run-dir --iterations --seed --bin" "$@"
+grasp_check_flags
+
+# What this needs, named when missing: never a silent pass.
+missing=()
+[ "$(id -u)" = 0 ] || missing+=("root (network and mount namespaces)")
+for tool in ip unshare mount hostname python3; do
+  command -v "$tool" >/dev/null || missing+=("$tool")
+done
+if [ ${#missing[@]} -eq 0 ] && ! ip netns list >/dev/null 2>&1; then missing+=("ip netns"); fi
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "$grasp_script: cannot run: needs $(IFS=,; echo "${missing[*]}")" >&2
+  exit 2
+fi
+
+grasp_with_tunnel=1
+grasp_setup_run two-hosts
+ns_a="grasp-a-$$" ns_b="grasp-b-$$"
+veth_a="gva$$" veth_b="gvb$$"
+addr_a=10.77.0.1 addr_b=10.77.0.2
+port=7447
+
+# Every exit: the hosts' launchers stopped (they stop their processes and
+# remove their files), whatever still runs in the namespaces killed, the
+# namespaces (and with them the veth pair) removed.
+two_hosts_cleanup() {
+  trap - INT TERM HUP EXIT
+  grasp_stop_all
+  local ns pid
+  for ns in "$ns_a" "$ns_b"; do
+    ip netns list 2>/dev/null | grep -q "^$ns\b" || continue
+    for pid in $(ip netns pids "$ns" 2>/dev/null); do kill -KILL "$pid" 2>/dev/null || true; done
+    ip netns del "$ns" 2>/dev/null || true
+  done
+  grasp_remove_run_files
+}
+trap two_hosts_cleanup EXIT
+trap 'two_hosts_cleanup; exit 130' INT TERM HUP
+
+ip netns add "$ns_a"
+ip netns add "$ns_b"
+ip link add "$veth_a" type veth peer name "$veth_b"
+ip link set "$veth_a" netns "$ns_a"
+ip link set "$veth_b" netns "$ns_b"
+ip -n "$ns_a" addr add "$addr_a/24" dev "$veth_a"
+ip -n "$ns_b" addr add "$addr_b/24" dev "$veth_b"
+for ns in "$ns_a" "$ns_b"; do ip -n "$ns" link set lo up; done
+ip -n "$ns_a" link set "$veth_a" up
+ip -n "$ns_b" link set "$veth_b" up
+
+# on_host NS NAME LOG COMMAND...: COMMAND in network namespace NS, in a new
+# mount and UTS namespace with private /dev/shm and /tmp/iceoryx2 and host
+# name NAME; output to LOG. In the background.
+on_host() {
+  local ns="$1" name="$2" log="$3"
+  shift 3
+  ip netns exec "$ns" unshare --mount --uts --propagation private bash -c '
+    set -e
+    mount -t tmpfs -o mode=1777 grasp-shm /dev/shm
+    mkdir -p /tmp/iceoryx2
+    mount -t tmpfs -o mode=1777 grasp-iceoryx2 /tmp/iceoryx2
+    hostname "$1"
+    shift
+    exec "$@"' _ "$name" "$@" >"$log" 2>&1 &
+}
+
+host_b_dir="$run_dir/host-b"
+mkdir -p "$host_b_dir"
+common=(--config "$config" --bin "$bin" --run-id "$run_id" --actors 1)
+for arg in "${tunnel_args[@]}"; do common+=(--tunnel-arg "$arg"); done
+learner_flags=(--iterations "$iterations")
+[ -n "$seed" ] && learner_flags+=(--seed "$seed")
+endpoint="tcp/$addr_a:$port"
+case " ${tunnel_args[*]} " in *" --tls-root-ca "*) endpoint="tls/$addr_a:$port" ;; esac
+
+echo "$grasp_script: run $run_id: host-a ($ns_a, $addr_a: learner, actor 0, tunnel on $endpoint), host-b ($ns_b, $addr_b: actor 1, tunnel)" >&2
+on_host "$ns_a" host-a "$logs/host-a.out" bash "$repo/deploy/run_local.sh" "${common[@]}" "${learner_flags[@]}" \
+  --run-dir "$run_dir" --first-actor 0 --listen "$endpoint"
+pid_a=$!
+on_host "$ns_b" host-b "$logs/host-b.out" bash "$repo/deploy/run_local.sh" "${common[@]}" \
+  --run-dir "$host_b_dir" --first-actor 1 --connect "$endpoint"
+pid_b=$!
+
+# The watchdog: the learner's host must finish within --timeout.
+status_a=""
+for ((t = 0; t < timeout_s * 5; t++)); do
+  grasp_alive "$pid_a" || break
+  sleep 0.2
+done
+if grasp_alive "$pid_a"; then
+  echo "$grasp_script: watchdog: host-a still running after $timeout_s s" >&2
+  status_a=timeout
+else
+  status_a=0
+  wait "$pid_a" || status_a=$?
+fi
+# Host B's actor ends on the learner's stop, which crosses the tunnel.
+status_b=timeout
+if grasp_wait_for 60 "$pid_b"; then
+  status_b=0
+  wait "$pid_b" || status_b=$?
+fi
+
+failures=()
+grasp_report host_a_exit_status "$status_a"
+grasp_report host_b_exit_status "$status_b"
+[ "$status_a" = 0 ] || failures+=("host-a (the learner's) exit status $status_a; see $logs/host-a.out")
+[ "$status_b" = 0 ] || failures+=("host-b exit status $status_b; see $logs/host-b.out")
+
+# Batches per host, the remote ones' latency and the learner's log, read with json.
+if [ -s "$run_dir/batches.jsonl" ]; then
+  python3 - "$run_dir/batches.jsonl" "$logs/learner.log" >"$logs/batches.out" <<'EOF'
+import json, statistics, sys
+batches = [b for line in open(sys.argv[1]) if line.strip() for b in json.loads(line)["batches"]]
+by_host = {}
+for b in batches:
+    by_host.setdefault(b.get("host", ""), []).append(b)
+def p50(host):
+    lat = [b["latency_ms"] for b in by_host.get(host, [])]
+    return f"{statistics.median(lat):.2f}" if lat else "none"
+print("local_batches", len(by_host.get("host-a", [])))
+print("remote_batches", len(by_host.get("host-b", [])))
+print("other_host_batches", sum(len(v) for h, v in by_host.items() if h not in ("host-a", "host-b")))
+print("remote_actor_ids", ",".join(sorted({str(b["actor_id"]) for b in by_host.get("host-b", [])})) or "none")
+print("local_batch_latency_ms_p50", p50("host-a"))
+print("remote_batch_latency_ms_p50", p50("host-b"))
+named = set()
+for line in open(sys.argv[2]):
+    try:
+        record = json.loads(line)
+    except ValueError:
+        continue
+    if record.get("message") == "batches from this actor's host":
+        named.add(f'{record.get("actor_id")}@{record.get("host")}')
+print("learner_log_hosts", ",".join(sorted(named)) or "none")
+EOF
+  grasp_report_lines <"$logs/batches.out"
+else
+  failures+=("no $run_dir/batches.jsonl")
+fi
+[ "${grasp_result[local_batches]:-0}" -gt 0 ] || failures+=("no batch from host-a's actor was used")
+[ "${grasp_result[remote_batches]:-0}" -gt 0 ] || failures+=("no batch from host-b's actor was used")
+[ "${grasp_result[other_host_batches]:-1}" = 0 ] || failures+=("batches that name neither host")
+[ "${grasp_result[remote_actor_ids]:-}" = 1 ] || failures+=("host-b's batches name actor(s) ${grasp_result[remote_actor_ids]:-none}, not 1")
+[ "${grasp_result[learner_log_hosts]:-}" = "0@host-a,1@host-b" ] ||
+  failures+=("the learner's log names ${grasp_result[learner_log_hosts]:-no host}, not 0@host-a,1@host-b")
+
+if grasp_verify_run >"$logs/verify-run.out"; then
+  grasp_report_lines <"$logs/verify-run.out"
+  grasp_report verify_run ok
+else
+  cat "$logs/verify-run.out"
+  grasp_report verify_run failed
+  failures+=("verify-run failed")
+fi
+[ "${grasp_result[stop_reason]:-}" != "" ] || failures+=("no stop_reason: the run did not end")
+
+two_hosts_cleanup
+grasp_report namespaces_left "$(ip netns list | grep -c -e "^$ns_a\b" -e "^$ns_b\b" || true)"
+grasp_report shm_files_left "$(grasp_shm_count)"
+[ "${grasp_result[namespaces_left]}" = 0 ] || failures+=("namespaces left")
+[ "${grasp_result[shm_files_left]}" = 0 ] || failures+=("files of the run left in /dev/shm")
+
+if [ ${#failures[@]} -eq 0 ]; then
+  echo "two_hosts ok"
+else
+  echo "two_hosts failed: $(IFS=';'; echo "${failures[*]}")"
+  exit 1
+fi
