@@ -118,6 +118,12 @@ echo "$grasp_script: run $run_id: host-a ($ns_a, $addr_a: learner, actor 0, tunn
 on_host "$ns_a" host-a "$logs/host-a.out" bash "$repo/deploy/run_local.sh" "${common[@]}" "${learner_flags[@]}" \
   --run-dir "$run_dir" --first-actor 0 --listen "$endpoint"
 pid_a=$!
+# Host B once host A's tunnel listens (B's would retry, but 1-4 s apart).
+for ((t = 0; t < 300; t++)); do
+  grep -qs '"message":"tunnel started"' "$logs/tunnel.log" && break
+  grasp_alive "$pid_a" || break
+  sleep 0.1
+done
 on_host "$ns_b" host-b "$logs/host-b.out" bash "$repo/deploy/run_local.sh" "${common[@]}" \
   --run-dir "$host_b_dir" --first-actor 1 --connect "$endpoint"
 pid_b=$!

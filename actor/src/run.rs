@@ -227,8 +227,9 @@ impl Actor {
         let mut learner_was_connected = false;
         // Idle with weights this long: tell the learner again that this
         // actor is here (a learner on another host cannot see its node).
+        // The first time as soon as weights are here and no request is.
         let announce_after = Duration::from_secs_f64(self.config.tunnel.remote_actor_timeout_s / 4.0);
-        let mut idle_since = Instant::now();
+        let mut idle_since = Instant::now().checked_sub(announce_after).unwrap_or_else(Instant::now);
         tracing::info!(actor_id = self.id, "waiting for the learner's weights");
         loop {
             if self.port.termination_requested() {

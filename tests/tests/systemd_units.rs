@@ -23,7 +23,7 @@ fn systemd_units_pass_systemd_analyze_verify() {
     let bin = binary("learner").parent().unwrap().to_owned();
     let env = dir.path().join("grasp.env");
     std::fs::copy(source.join("grasp.env.example"), &env).unwrap();
-    for name in ["grasp-learner.service", "grasp-actor@.service", "grasp.target"] {
+    for name in ["grasp-learner.service", "grasp-actor@.service", "grasp-tunnel.service", "grasp.target"] {
         let text = std::fs::read_to_string(source.join(name)).unwrap();
         let text = text
             .replace("/opt/grasp/bin", &bin.display().to_string())
@@ -32,10 +32,16 @@ fn systemd_units_pass_systemd_analyze_verify() {
     }
     std::fs::copy(dir.path().join("grasp-actor@.service"), dir.path().join("grasp-actor@0.service")).unwrap();
     std::fs::copy(dir.path().join("grasp-actor@.service"), dir.path().join("grasp-actor@1.service")).unwrap();
-    let units: Vec<_> = ["grasp-learner.service", "grasp-actor@0.service", "grasp-actor@1.service", "grasp.target"]
-        .iter()
-        .map(|n| dir.path().join(n))
-        .collect();
+    let units: Vec<_> = [
+        "grasp-learner.service",
+        "grasp-actor@0.service",
+        "grasp-actor@1.service",
+        "grasp-tunnel.service",
+        "grasp.target",
+    ]
+    .iter()
+    .map(|n| dir.path().join(n))
+    .collect();
     let out = Command::new("systemd-analyze")
         .arg("verify")
         .args(&units)
@@ -70,7 +76,7 @@ fn service_settings(text: &str) -> Vec<(String, String)> {
 #[test]
 fn the_units_run_as_an_unprivileged_user_with_owner_only_files_and_open_no_socket() {
     let source = repo_root().join("deploy/systemd");
-    for name in ["grasp-learner.service", "grasp-actor@.service"] {
+    for name in ["grasp-learner.service", "grasp-actor@.service", "grasp-tunnel.service"] {
         let text = std::fs::read_to_string(source.join(name)).unwrap();
         let settings = service_settings(&text);
         let get = |key: &str| settings.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str());
@@ -87,6 +93,11 @@ fn the_units_run_as_an_unprivileged_user_with_owner_only_files_and_open_no_socke
         assert!(get("ExecStart").is_some_and(|e| !e.contains("sudo")), "{name}");
         assert!(!text.contains("ListenStream") && !text.contains("ListenDatagram"), "{name}: no socket");
     }
+    // The tunnel listens only where its arguments say (loopback in the example).
+    let tunnel = std::fs::read_to_string(source.join("grasp-tunnel.service")).unwrap();
+    assert!(service_settings(&tunnel).iter().any(|(k, v)| k == "ExecStart" && v.contains("$GRASP_TUNNEL_ARGS")));
+    let env = std::fs::read_to_string(source.join("grasp.env.example")).unwrap();
+    assert!(env.contains("GRASP_TUNNEL_ARGS=--listen tcp/127.0.0.1:7447"), "{env}");
     // The crash policy: restarted on failure (a kill -9, exit 3), the learner with --resume-if-present.
     let learner = std::fs::read_to_string(source.join("grasp-learner.service")).unwrap();
     let settings = service_settings(&learner);
