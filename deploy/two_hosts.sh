@@ -5,13 +5,16 @@
 # /tmp/iceoryx2 and their own host name, so nothing crosses but the network.
 #
 #   deploy/two_hosts.sh [--config FILE] [--iterations N] [--seed N] [--run-dir DIR] [--bin DIR]
-#                       [--timeout S] [--tunnel-arg ARG]...
+#                       [--timeout S] [--tunnel-arg ARG]... [--host-b-tunnel-arg ARG]... [--host-b-wait S]
 #
 # Host A (host-a) runs the learner, actor 0 and grasp-tunnel listening on its
 # veth address; host B (host-b) runs actor 1 and grasp-tunnel connecting to
 # A; each host through deploy/run_local.sh (--listen / --connect). Defaults:
 # assets/config/fast.toml, 6 iterations, release binaries (built first),
-# a 600 s watchdog. --tunnel-arg ARG goes to both tunnels. Needs root,
+# a 600 s watchdog. --tunnel-arg ARG goes to both tunnels (TLS: the
+# --tls-* flags of grasp-tunnel; the endpoint is then tls/), unless
+# --host-b-tunnel-arg ARG gives host B's its own (a certificate of another
+# CA, say); host B gets --host-b-wait S (60) to end after host A. Needs root,
 # `ip netns` and `unshare`; without them it exits 2 naming what is missing.
 #
 # Prints `key value` lines (the learner's exit status, both hosts', batches
@@ -30,12 +33,15 @@ actors=1
 config="$repo/assets/config/fast.toml"
 run_dir="" iterations=6 seed="" bin=""
 timeout_s=600
-tunnel_args=()
+host_b_wait_s=60
+tunnel_args=() tunnel_args_b=()
 grasp_own_flag() {
-  [ $# -ge 2 ] || case "$1" in --timeout | --tunnel-arg) grasp_bad_usage "$1 needs a value" ;; esac
+  [ $# -ge 2 ] || case "$1" in --timeout | --tunnel-arg | --host-b-tunnel-arg | --host-b-wait) grasp_bad_usage "$1 needs a value" ;; esac
   case "$1" in
     --timeout) grasp_positive_int "$1" "$2"; timeout_s="$2"; grasp_used=2 ;;
+    --host-b-wait) grasp_positive_int "$1" "$2"; host_b_wait_s="$2"; grasp_used=2 ;;
     --tunnel-arg) tunnel_args+=("$2"); grasp_used=2 ;;
+    --host-b-tunnel-arg) tunnel_args_b+=("$2"); grasp_used=2 ;;
     *) return 1 ;;
   esac
 }
@@ -108,14 +114,17 @@ on_host() {
 host_b_dir="$run_dir/host-b"
 mkdir -p "$host_b_dir"
 common=(--config "$config" --bin "$bin" --run-id "$run_id" --actors 1)
-for arg in "${tunnel_args[@]}"; do common+=(--tunnel-arg "$arg"); done
+[ ${#tunnel_args_b[@]} -gt 0 ] || tunnel_args_b=("${tunnel_args[@]}")
+flags_a=() flags_b=()
+for arg in "${tunnel_args[@]}"; do flags_a+=(--tunnel-arg "$arg"); done
+for arg in "${tunnel_args_b[@]}"; do flags_b+=(--tunnel-arg "$arg"); done
 learner_flags=(--iterations "$iterations")
 [ -n "$seed" ] && learner_flags+=(--seed "$seed")
 endpoint="tcp/$addr_a:$port"
 case " ${tunnel_args[*]} " in *" --tls-root-ca "*) endpoint="tls/$addr_a:$port" ;; esac
 
 echo "$grasp_script: run $run_id: host-a ($ns_a, $addr_a: learner, actor 0, tunnel on $endpoint), host-b ($ns_b, $addr_b: actor 1, tunnel)" >&2
-on_host "$ns_a" host-a "$logs/host-a.out" bash "$repo/deploy/run_local.sh" "${common[@]}" "${learner_flags[@]}" \
+on_host "$ns_a" host-a "$logs/host-a.out" bash "$repo/deploy/run_local.sh" "${common[@]}" "${flags_a[@]}" "${learner_flags[@]}" \
   --run-dir "$run_dir" --first-actor 0 --listen "$endpoint"
 pid_a=$!
 # Host B once host A's tunnel listens (B's would retry, but 1-4 s apart).
@@ -124,7 +133,7 @@ for ((t = 0; t < 300; t++)); do
   grasp_alive "$pid_a" || break
   sleep 0.1
 done
-on_host "$ns_b" host-b "$logs/host-b.out" bash "$repo/deploy/run_local.sh" "${common[@]}" \
+on_host "$ns_b" host-b "$logs/host-b.out" bash "$repo/deploy/run_local.sh" "${common[@]}" "${flags_b[@]}" \
   --run-dir "$host_b_dir" --first-actor 1 --connect "$endpoint"
 pid_b=$!
 
@@ -143,7 +152,7 @@ else
 fi
 # Host B's actor ends on the learner's stop, which crosses the tunnel.
 status_b=timeout
-if grasp_wait_for 60 "$pid_b"; then
+if grasp_wait_for "$host_b_wait_s" "$pid_b"; then
   status_b=0
   wait "$pid_b" || status_b=$?
 fi

@@ -4,12 +4,13 @@
 //! over zenoh. The script checks the run (batches from both hosts, the
 //! hosts named in `batches.jsonl` and the learner's log, `verify-run`,
 //! nothing left behind) and prints `two_hosts ok` last only if every check
-//! held; this test asserts its lines again. It needs root and namespaces
-//! (CI has both): without them the script exits 2 and the test fails,
-//! never passes silently.
+//! held; these tests assert its lines again. They need root and namespaces
+//! (CI has both): without them the script exits 2 and the tests fail,
+//! never pass silently. TLS certificates are made here with `openssl`.
 
 use std::collections::HashMap;
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 use std::time::Duration;
 
 use grasp_tests::{binary, repo_root, run_with_watchdog, tiny_training_config};
@@ -17,10 +18,9 @@ use grasp_tests::{binary, repo_root, run_with_watchdog, tiny_training_config};
 /// The script's own watchdog; the test's is a backstop above it.
 const SCRIPT_TIMEOUT_S: u64 = 400;
 
-#[test]
-fn a_training_across_two_namespaced_hosts_uses_batches_of_both() {
-    let dir = tempfile::tempdir().unwrap();
-    let config = tiny_training_config(dir.path(), &[("ppo.total_iterations", "12")]);
+/// `two_hosts.sh` on a 12-iteration tiny training in `dir`, with `extra` flags.
+fn two_hosts(dir: &Path, extra: &[String]) -> (Output, String) {
+    let config = tiny_training_config(dir, &[("ppo.total_iterations", "12")]);
     let bin = binary("grasp-tunnel").parent().expect("the binaries' folder").to_owned();
     let out = run_with_watchdog(
         Command::new("bash")
@@ -31,22 +31,125 @@ fn a_training_across_two_namespaced_hosts_uses_batches_of_both() {
             .arg(&config)
             .args(["--iterations", "12", "--timeout", &SCRIPT_TIMEOUT_S.to_string()])
             .arg("--run-dir")
-            .arg(dir.path().join("run")),
+            .arg(dir.join("run"))
+            .args(extra),
         Duration::from_secs(SCRIPT_TIMEOUT_S + 120),
     );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    eprintln!("two_hosts.sh:\n{stdout}\n{stderr}");
-    assert!(out.status.success(), "two_hosts.sh failed ({:?}):\n{stdout}\n{stderr}", out.status);
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    eprintln!("two_hosts.sh:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    (out, stdout)
+}
+
+fn lines(stdout: &str) -> HashMap<&str, &str> {
+    stdout.lines().filter_map(|l| l.split_once(' ')).collect()
+}
+
+fn count(lines: &HashMap<&str, &str>, key: &str) -> u64 {
+    lines.get(key).and_then(|v| v.parse().ok()).unwrap_or(0)
+}
+
+fn assert_whole_run(out: &Output, stdout: &str) {
+    assert!(out.status.success(), "two_hosts.sh failed ({:?}):\n{stdout}", out.status);
     assert_eq!(stdout.lines().last(), Some("two_hosts ok"), "{stdout}");
-    let lines: HashMap<&str, &str> = stdout.lines().filter_map(|l| l.split_once(' ')).collect();
-    let count = |key: &str| -> u64 { lines.get(key).and_then(|v| v.parse().ok()).unwrap_or(0) };
-    assert!(count("remote_batches") > 0, "{stdout}");
-    assert!(count("local_batches") > 0, "{stdout}");
+    let lines = lines(stdout);
+    assert!(count(&lines, "remote_batches") > 0, "{stdout}");
+    assert!(count(&lines, "local_batches") > 0, "{stdout}");
     assert_eq!(lines.get("learner_log_hosts"), Some(&"0@host-a,1@host-b"), "{stdout}");
     assert_eq!(lines.get("verify_run"), Some(&"ok"), "{stdout}");
     assert_eq!(lines.get("namespaces_left"), Some(&"0"), "{stdout}");
     assert_eq!(lines.get("shm_files_left"), Some(&"0"), "{stdout}");
     let latency: f64 = lines.get("remote_batch_latency_ms_p50").and_then(|v| v.parse().ok()).expect("a latency");
     assert!(latency.is_finite() && latency > 0.0, "{stdout}");
+}
+
+#[test]
+fn a_training_across_two_namespaced_hosts_uses_batches_of_both() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, stdout) = two_hosts(dir.path(), &[]);
+    assert_whole_run(&out, &stdout);
+}
+
+/// A certificate authority in `dir/name`: its certificate, and one host
+/// certificate and key it signed for both hosts' veth addresses.
+fn certificates(dir: &Path, name: &str) -> [PathBuf; 3] {
+    let folder = dir.join(name);
+    std::fs::create_dir_all(&folder).unwrap();
+    let run = |args: &[&str]| {
+        let out = Command::new("openssl").args(args).current_dir(&folder).output();
+        let out = out.expect("openssl is installed (Debian/Ubuntu: apt-get install openssl)");
+        assert!(out.status.success(), "openssl {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    };
+    let ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"];
+    run(&[
+        &["req", "-x509"],
+        &ec[..],
+        &["-keyout", "ca.key", "-out", "ca.pem", "-days", "2", "-subj", "/CN=grasp-test-ca"],
+    ]
+    .concat());
+    run(&[&["req"], &ec[..], &["-keyout", "host.key", "-out", "host.csr", "-subj", "/CN=grasp-test-host"]].concat());
+    std::fs::write(
+        folder.join("ext.cnf"),
+        "subjectAltName=IP:10.77.0.1,IP:10.77.0.2\nbasicConstraints=CA:FALSE\nkeyUsage=digitalSignature\n\
+         extendedKeyUsage=serverAuth,clientAuth\n",
+    )
+    .unwrap();
+    run(&[
+        "x509",
+        "-req",
+        "-in",
+        "host.csr",
+        "-CA",
+        "ca.pem",
+        "-CAkey",
+        "ca.key",
+        "-CAcreateserial",
+        "-out",
+        "host.pem",
+        "-days",
+        "2",
+        "-extfile",
+        "ext.cnf",
+    ]);
+    [folder.join("ca.pem"), folder.join("host.pem"), folder.join("host.key")]
+}
+
+fn tls_flags(flag: &str, [ca, cert, key]: &[PathBuf; 3]) -> Vec<String> {
+    let mut flags = Vec::new();
+    for (name, path) in [("--tls-root-ca", ca), ("--tls-cert", cert), ("--tls-key", key)] {
+        flags.extend([flag.to_owned(), name.to_owned(), flag.to_owned(), path.display().to_string()]);
+    }
+    flags
+}
+
+/// zenoh's TLS between the tunnels, with certificates made here: the run
+/// is whole, its endpoint is tls/.
+#[test]
+fn the_tunnels_carry_the_training_over_tls_with_certificates_from_one_ca() {
+    let dir = tempfile::tempdir().unwrap();
+    let certs = certificates(dir.path(), "ca");
+    let (out, stdout) = two_hosts(dir.path(), &tls_flags("--tunnel-arg", &certs));
+    assert_whole_run(&out, &stdout);
+    let log = std::fs::read_to_string(dir.path().join("run/host-b/logs/tunnel.log")).unwrap();
+    assert!(log.contains("tls/10.77.0.1:7447") && log.contains("\"tls\":true"), "{log}");
+}
+
+/// Host B's certificate is signed by another CA: host A's tunnel refuses
+/// the link, so no batch of host B's reaches the learner and the script
+/// says so (the learner's host still trains and ends).
+#[test]
+fn a_host_whose_certificate_another_ca_signed_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let ours = certificates(dir.path(), "ca");
+    let theirs = certificates(dir.path(), "other-ca");
+    let mut flags = tls_flags("--tunnel-arg", &ours);
+    flags.extend(tls_flags("--host-b-tunnel-arg", &theirs));
+    flags.extend(["--host-b-wait".to_owned(), "3".to_owned()]);
+    let (out, stdout) = two_hosts(dir.path(), &flags);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    let lines = lines(&stdout);
+    assert_eq!(lines.get("host_a_exit_status"), Some(&"0"), "{stdout}");
+    assert_eq!(count(&lines, "remote_batches"), 0, "{stdout}");
+    assert!(count(&lines, "local_batches") > 0, "{stdout}");
+    assert!(stdout.contains("no batch from host-b's actor was used"), "{stdout}");
+    assert_eq!(lines.get("namespaces_left"), Some(&"0"), "{stdout}");
 }
