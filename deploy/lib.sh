@@ -213,14 +213,27 @@ grasp_wait_for() {
 
 # grasp_stop_all: every process this script started that still runs gets
 # SIGTERM (the learner then writes its final checkpoint and stops the
-# actors), 10 s to end, then SIGKILL; all are reaped.
+# actors), 10 s to end, then SIGKILL; all are reaped. The tunnel goes last,
+# half a second after the others ended: the learner's stop must still
+# reach the actors of other hosts.
 grasp_stop_all() {
-  local pids pid
+  local pids pid others=()
   mapfile -t pids < <(jobs -pr)
   [ ${#pids[@]} -gt 0 ] || return 0
-  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
-  grasp_wait_for 10 "${pids[@]}" || true
-  for pid in "${pids[@]}"; do
+  for pid in "${pids[@]}"; do [ "$pid" = "$grasp_tunnel_pid" ] || others+=("$pid"); done
+  if [ ${#others[@]} -gt 0 ]; then
+    grasp_stop_pids "${others[@]}"
+    [ ${#others[@]} = ${#pids[@]} ] || sleep 0.5
+  fi
+  [ ${#others[@]} = ${#pids[@]} ] || grasp_stop_pids "$grasp_tunnel_pid"
+}
+
+# grasp_stop_pids PID...: SIGTERM, 10 s to end, then SIGKILL; reaped.
+grasp_stop_pids() {
+  local pid
+  for pid in "$@"; do kill -TERM "$pid" 2>/dev/null || true; done
+  grasp_wait_for 10 "$@" || true
+  for pid in "$@"; do
     kill -KILL "$pid" 2>/dev/null || true
     wait "$pid" 2>/dev/null || true
   done

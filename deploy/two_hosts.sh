@@ -6,6 +6,7 @@
 #
 #   deploy/two_hosts.sh [--config FILE] [--iterations N] [--seed N] [--run-dir DIR] [--bin DIR]
 #                       [--timeout S] [--tunnel-arg ARG]... [--host-b-tunnel-arg ARG]... [--host-b-wait S]
+#                       [--fault kill-tunnel|link-down]
 #
 # Host A (host-a) runs the learner, actor 0 and grasp-tunnel listening on its
 # veth address; host B (host-b) runs actor 1 and grasp-tunnel connecting to
@@ -14,7 +15,13 @@
 # a 600 s watchdog. --tunnel-arg ARG goes to both tunnels (TLS: the
 # --tls-* flags of grasp-tunnel; the endpoint is then tls/), unless
 # --host-b-tunnel-arg ARG gives host B's its own (a certificate of another
-# CA, say); host B gets --host-b-wait S (60) to end after host A. Needs root,
+# CA, say); host B gets --host-b-wait S (60) to end after host A.
+# --fault, once 2 of host B's batches were used: kill-tunnel = kill -9 of
+# host B's tunnel (run_local.sh starts it again after 1 s), link-down =
+# host B's veth down for 10 s. Then it waits until 2 more of host B's
+# batches were used after the fault (the remote actor rejoined), and stops
+# the learner with SIGTERM (exit 130); it checks that host A's actor
+# trained on meanwhile. Needs root,
 # `ip netns` and `unshare`; without them it exits 2 naming what is missing.
 #
 # Prints `key value` lines (the learner's exit status, both hosts', batches
@@ -34,12 +41,17 @@ config="$repo/assets/config/fast.toml"
 run_dir="" iterations=6 seed="" bin=""
 timeout_s=600
 host_b_wait_s=60
+fault=""
 tunnel_args=() tunnel_args_b=()
 grasp_own_flag() {
   [ $# -ge 2 ] || case "$1" in --timeout | --tunnel-arg | --host-b-tunnel-arg | --host-b-wait) grasp_bad_usage "$1 needs a value" ;; esac
   case "$1" in
     --timeout) grasp_positive_int "$1" "$2"; timeout_s="$2"; grasp_used=2 ;;
     --host-b-wait) grasp_positive_int "$1" "$2"; host_b_wait_s="$2"; grasp_used=2 ;;
+    --fault)
+      case "$2" in kill-tunnel | link-down) fault="$2" ;; *) grasp_bad_usage "--fault: kill-tunnel or link-down, not '$2'" ;; esac
+      grasp_used=2
+      ;;
     --tunnel-arg) tunnel_args+=("$2"); grasp_used=2 ;;
     --host-b-tunnel-arg) tunnel_args_b+=("$2"); grasp_used=2 ;;
     *) return 1 ;;
@@ -137,6 +149,82 @@ on_host "$ns_b" host-b "$logs/host-b.out" bash "$repo/deploy/run_local.sh" "${co
   --run-dir "$host_b_dir" --first-actor 1 --connect "$endpoint"
 pid_b=$!
 
+# batches_since ITERATION [UNTIL]: `host count` lines of the batches used
+# after ITERATION (up to UNTIL), and `last N`, the last iteration recorded.
+batches_since() {
+  python3 - "$run_dir/batches.jsonl" "$1" "${2:-}" <<'EOF'
+import json, os, sys
+path, since = sys.argv[1], int(sys.argv[2])
+until = int(sys.argv[3]) if sys.argv[3] else None
+counts, last = {}, 0
+if os.path.exists(path):
+    for line in open(path):
+        try:
+            record = json.loads(line)
+        except ValueError:
+            continue  # a line being written
+        last = max(last, record["iteration"])
+        if record["iteration"] > since and (until is None or record["iteration"] <= until):
+            for b in record["batches"]:
+                counts[b.get("host", "")] = counts.get(b.get("host", ""), 0) + 1
+print("last", last)
+for host in ("host-a", "host-b"):
+    print(host, counts.get(host, 0))
+EOF
+}
+
+# wait_for_batches SINCE HOST N: waits (watchdog --timeout) until N of HOST's
+# batches after iteration SINCE were used; sets seen_last (the last iteration).
+wait_for_batches() {
+  local key value n=0 t
+  for ((t = 0; t < timeout_s * 5; t++)); do
+    while read -r key value; do
+      if [ "$key" = last ]; then seen_last="$value"; fi
+      if [ "$key" = "$2" ]; then n="$value"; fi
+    done < <(batches_since "$1")
+    [ "$n" -ge "$3" ] && return 0
+    grasp_alive "$pid_a" || return 1
+    sleep 0.2
+  done
+  return 1
+}
+
+seen_last=0
+if [ -n "$fault" ]; then
+  fault_ok=1
+  wait_for_batches 0 host-b 2 || fault_ok=0
+  fault_from="$seen_last"
+  if [ "$fault" = kill-tunnel ]; then
+    for pid in $(ip netns pids "$ns_b"); do
+      if [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = grasp-tunnel ]; then
+        kill -KILL "$pid" && grasp_report fault_killed_tunnel_pid "$pid"
+      fi
+    done
+    sleep 3  # down, cleaned up by host B's actor, started again after 1 s
+  else
+    ip -n "$ns_b" link set "$veth_b" down
+    sleep 10
+    ip -n "$ns_b" link set "$veth_b" up
+  fi
+  wait_for_batches "$fault_from" host-a 0 || true  # sets seen_last: now
+  fault_to="$seen_last"
+  grasp_report fault "$fault"
+  grasp_report fault_iterations "$fault_from-$fault_to"
+  # Host A's actor went on during the fault; host B's rejoined after it.
+  while read -r key value; do
+    if [ "$key" = host-a ]; then grasp_report local_batches_during_fault "$value"; fi
+  done < <(batches_since "$fault_from" "$fault_to")
+  if wait_for_batches "$fault_to" host-b 2; then
+    while read -r key value; do
+      if [ "$key" = host-b ]; then grasp_report remote_batches_after_fault "$value"; fi
+    done < <(batches_since "$fault_to")
+  else
+    grasp_report remote_batches_after_fault 0
+  fi
+  [ "$fault_ok" = 1 ] || failures_early="no batch of host-b's before the fault"
+  kill -TERM "$pid_a" 2>/dev/null || true
+fi
+
 # The watchdog: the learner's host must finish within --timeout.
 status_a=""
 for ((t = 0; t < timeout_s * 5; t++)); do
@@ -158,15 +246,27 @@ if grasp_wait_for "$host_b_wait_s" "$pid_b"; then
 fi
 
 failures=()
+[ -z "${failures_early:-}" ] || failures+=("$failures_early")
 grasp_report host_a_exit_status "$status_a"
 grasp_report host_b_exit_status "$status_b"
-[ "$status_a" = 0 ] || failures+=("host-a (the learner's) exit status $status_a; see $logs/host-a.out")
+expected_a=0
+[ -n "$fault" ] && expected_a=130  # stopped with SIGTERM once host B rejoined
+[ "$status_a" = "$expected_a" ] || failures+=("host-a (the learner's) exit status $status_a, not $expected_a; see $logs/host-a.out")
+if [ -n "$fault" ]; then
+  # A cut longer than tunnel.remote_actor_timeout_s: the learner trained
+  # on with host A's actor meanwhile. (A killed tunnel is back within
+  # about 2 s; the learner may wait for host B's share that long.)
+  if [ "$fault" = link-down ] && [ "${grasp_result[local_batches_during_fault]:-0}" = 0 ]; then
+    failures+=("host-a's actor did not train on during the fault")
+  fi
+  [ "${grasp_result[remote_batches_after_fault]:-0}" -gt 0 ] || failures+=("host-b's actor did not rejoin after the fault")
+fi
 [ "$status_b" = 0 ] || failures+=("host-b exit status $status_b; see $logs/host-b.out")
 
 # Batches per host, the remote ones' latency and the learner's log, read with json.
 if [ -s "$run_dir/batches.jsonl" ]; then
   python3 - "$run_dir/batches.jsonl" "$logs/learner.log" >"$logs/batches.out" <<'EOF'
-import json, statistics, sys
+import json, os, statistics, sys
 batches = [b for line in open(sys.argv[1]) if line.strip() for b in json.loads(line)["batches"]]
 by_host = {}
 for b in batches:
@@ -189,6 +289,11 @@ for line in open(sys.argv[2]):
     if record.get("message") == "batches from this actor's host":
         named.add(f'{record.get("actor_id")}@{record.get("host")}')
 print("learner_log_hosts", ",".join(sorted(named)) or "none")
+summary = os.path.join(os.path.dirname(sys.argv[1]), "summary.json")
+if os.path.exists(summary):
+    transport = json.load(open(summary)).get("transport", {})
+    for key in ("batches_stale", "shares_reassigned", "collect_retries"):
+        print(key, transport.get(key, "none"))
 EOF
   grasp_report_lines <"$logs/batches.out"
 else

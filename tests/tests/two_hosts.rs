@@ -20,7 +20,12 @@ const SCRIPT_TIMEOUT_S: u64 = 400;
 
 /// `two_hosts.sh` on a 12-iteration tiny training in `dir`, with `extra` flags.
 fn two_hosts(dir: &Path, extra: &[String]) -> (Output, String) {
-    let config = tiny_training_config(dir, &[("ppo.total_iterations", "12")]);
+    two_hosts_with(dir, &[("ppo.total_iterations", "12")], "12", extra)
+}
+
+/// `two_hosts.sh` on a tiny training with config `overrides`, `iterations`, `extra` flags.
+fn two_hosts_with(dir: &Path, overrides: &[(&str, &str)], iterations: &str, extra: &[String]) -> (Output, String) {
+    let config = tiny_training_config(dir, overrides);
     let bin = binary("grasp-tunnel").parent().expect("the binaries' folder").to_owned();
     let out = run_with_watchdog(
         Command::new("bash")
@@ -29,7 +34,7 @@ fn two_hosts(dir: &Path, extra: &[String]) -> (Output, String) {
             .arg(&bin)
             .arg("--config")
             .arg(&config)
-            .args(["--iterations", "12", "--timeout", &SCRIPT_TIMEOUT_S.to_string()])
+            .args(["--iterations", iterations, "--timeout", &SCRIPT_TIMEOUT_S.to_string()])
             .arg("--run-dir")
             .arg(dir.join("run"))
             .args(extra),
@@ -152,4 +157,40 @@ fn a_host_whose_certificate_another_ca_signed_is_refused() {
     assert!(count(&lines, "local_batches") > 0, "{stdout}");
     assert!(stdout.contains("no batch from host-b's actor was used"), "{stdout}");
     assert_eq!(lines.get("namespaces_left"), Some(&"0"), "{stdout}");
+}
+
+/// A fault on host B mid-run: the script waits for 2 of host B's batches,
+/// makes the fault, waits until 2 more of host B's batches were used (it
+/// rejoined) and stops the learner with SIGTERM; the run must hold
+/// together (`verify-run`) and host B's actor end on the learner's stop.
+fn fault_run(fault: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let overrides = [("ppo.total_iterations", "300"), ("tunnel.remote_actor_timeout_s", "3.0")];
+    let (out, stdout) = two_hosts_with(dir.path(), &overrides, "300", &["--fault".to_owned(), fault.to_owned()]);
+    assert!(out.status.success(), "two_hosts.sh --fault {fault} failed ({:?}):\n{stdout}", out.status);
+    assert_eq!(stdout.lines().last(), Some("two_hosts ok"), "{stdout}");
+    let lines = lines(&stdout);
+    assert_eq!(lines.get("fault"), Some(&fault), "{stdout}");
+    assert_eq!(lines.get("host_a_exit_status"), Some(&"130"), "{stdout}");
+    assert_eq!(lines.get("host_b_exit_status"), Some(&"0"), "{stdout}");
+    assert!(count(&lines, "remote_batches_after_fault") >= 2, "{stdout}");
+    assert_eq!(lines.get("verify_run"), Some(&"ok"), "{stdout}");
+    assert_eq!(lines.get("namespaces_left"), Some(&"0"), "{stdout}");
+    stdout
+}
+
+/// Host B's link down for 10 s (longer than `tunnel.remote_actor_timeout_s`):
+/// the learner trains on with host A's actor meanwhile, host B's rejoins.
+#[test]
+fn a_10_s_network_cut_of_host_b_leaves_training_going_and_host_b_rejoins() {
+    let stdout = fault_run("link-down");
+    assert!(count(&lines(&stdout), "local_batches_during_fault") > 0, "{stdout}");
+}
+
+/// `kill -9` of host B's tunnel: run_local.sh starts it again, host B's
+/// actor waits for it (it neither crashes nor exits) and rejoins.
+#[test]
+fn a_killed_tunnel_is_started_again_and_its_hosts_actor_rejoins() {
+    let stdout = fault_run("kill-tunnel");
+    assert!(lines(&stdout).contains_key("fault_killed_tunnel_pid"), "{stdout}");
 }
