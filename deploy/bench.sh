@@ -19,15 +19,17 @@ declare -A group_lines=(
   [ppo]="ppo_iteration_ms ppo_samples_per_s"
   [ipc]="ipc_batch_latency_us_p50 ipc_batch_latency_us_p99 uds_batch_latency_us_p50 wakeup_floor_us_p50 ipc_weights_1mib_us_p50 uds_weights_1mib_us_p50"
   [train]="train_env_steps_per_s"
+  [remote]="remote_batch_latency_ms_p50 remote_batches_per_s"
   [scale]="train_env_steps_per_s_1_actor train_env_steps_per_s_3_actors ppo_update_ms_1024_samples_1_threads ppo_update_ms_1024_samples_2_threads ppo_update_ms_4096_samples_1_threads ppo_update_ms_4096_samples_2_threads ppo_update_ms_16384_samples_1_threads ppo_update_ms_16384_samples_2_threads"
 )
-group_order=(sim ppo ipc train scale)
+group_order=(sim ppo ipc train remote scale)
 group_command() {
   case "$1" in
     sim) sim_bench ;;
     ppo) "$bin/learner" bench --config "$config" ;;
     ipc) "$bin/ipc-bench" ;;
     train) train_bench 2 train_env_steps_per_s ;;
+    remote) remote_bench ;;
     scale)
       train_bench 1 train_env_steps_per_s_1_actor
       train_bench 3 train_env_steps_per_s_3_actors
@@ -95,6 +97,37 @@ print(f"train bench ({name}): {len(m)} iterations, {steps} steps; learner: colle
 for i, a in enumerate(actors):
     print(f"train bench: actor {i}: stepping {a['collect_s']:.1f} s, evaluating {a['eval_s']:.1f} s, "
           f"waiting {a['wait_s']:.1f} s", file=sys.stderr)
+PY
+  rm -rf "$dir"
+}
+
+# remote_bench: deploy/two_hosts.sh (root; two namespaced hosts, one actor
+# each, the fast preset, 20 iterations): remote_batch_latency_ms_p50, a
+# 256-transition batch from host B's actor to the learner on host A (from
+# the actor's send to the learner's receive, both tunnels' polls included),
+# and remote_batches_per_s, host B's batches used per second of the
+# learner's iteration time. A failed run fails the benchmark (exit 1).
+remote_bench() {
+  local dir status=0
+  dir="$(mktemp -d)"
+  deploy/two_hosts.sh --bin "$bin" --config assets/config/fast.toml --iterations 20 --run-dir "$dir/run" \
+    >"$dir/two_hosts.out" 2>"$dir/two_hosts.err" || status=$?
+  if [ "$status" != 0 ]; then
+    { echo "bench.sh: remote: deploy/two_hosts.sh failed with status $status (run kept in $dir):"; cat "$dir/two_hosts.out" "$dir/two_hosts.err"; } >&2
+    exit 1
+  fi
+  python3 - "$dir/run" <<'PY'
+import json, statistics, sys, pathlib
+run = pathlib.Path(sys.argv[1])
+m = [json.loads(l) for l in (run / "metrics.jsonl").read_text().splitlines() if l.strip()]
+batches = [b for l in (run / "batches.jsonl").read_text().splitlines() if l.strip() for b in json.loads(l)["batches"]]
+remote = [b for b in batches if b["host"] == "host-b"]
+if not remote:
+    sys.exit("bench.sh: remote: no batch of host B's was used")
+seconds = sum(x["time"]["iteration_s"] for x in m)
+print(json.dumps({"name": "remote_batch_latency_ms_p50", "value": round(statistics.median(b["latency_ms"] for b in remote), 2), "unit": "ms"}))
+print(json.dumps({"name": "remote_batches_per_s", "value": round(len(remote) / seconds, 2), "unit": "batches/s"}))
+print(f"remote bench: {len(m)} iterations in {seconds:.1f} s; {len(remote)} of {len(batches)} batches from host B", file=sys.stderr)
 PY
   rm -rf "$dir"
 }

@@ -6,7 +6,7 @@
 #
 #   deploy/two_hosts.sh [--config FILE] [--iterations N] [--seed N] [--run-dir DIR] [--bin DIR]
 #                       [--timeout S] [--tunnel-arg ARG]... [--host-b-tunnel-arg ARG]... [--host-b-wait S]
-#                       [--fault kill-tunnel|link-down]
+#                       [--fault kill-tunnel|link-down] [--host-b-config FILE] [--host-b-run-id ID]
 #
 # Host A (host-a) runs the learner, actor 0 and grasp-tunnel listening on its
 # veth address; host B (host-b) runs actor 1 and grasp-tunnel connecting to
@@ -15,7 +15,9 @@
 # a 600 s watchdog. --tunnel-arg ARG goes to both tunnels (TLS: the
 # --tls-* flags of grasp-tunnel; the endpoint is then tls/), unless
 # --host-b-tunnel-arg ARG gives host B's its own (a certificate of another
-# CA, say); host B gets --host-b-wait S (60) to end after host A.
+# CA, say); host B gets --host-b-wait S (60) to end after host A. --host-b-config
+# FILE and --host-b-run-id ID give host B another config (another protocol
+# fingerprint, say) or run id: its tunnel must then meet host A's in nothing.
 # --fault, once 2 of host B's batches were used: kill-tunnel = kill -9 of
 # host B's tunnel (run_local.sh starts it again after 1 s), link-down =
 # host B's veth down for 10 s. Then it waits until 2 more of host B's
@@ -41,13 +43,15 @@ config="$repo/assets/config/fast.toml"
 run_dir="" iterations=6 seed="" bin=""
 timeout_s=600
 host_b_wait_s=60
-fault=""
+fault="" config_b="" run_id_b=""
 tunnel_args=() tunnel_args_b=()
 grasp_own_flag() {
-  [ $# -ge 2 ] || case "$1" in --timeout | --tunnel-arg | --host-b-tunnel-arg | --host-b-wait) grasp_bad_usage "$1 needs a value" ;; esac
+  [ $# -ge 2 ] || case "$1" in --timeout | --tunnel-arg | --host-b-* | --fault) grasp_bad_usage "$1 needs a value" ;; esac
   case "$1" in
     --timeout) grasp_positive_int "$1" "$2"; timeout_s="$2"; grasp_used=2 ;;
     --host-b-wait) grasp_positive_int "$1" "$2"; host_b_wait_s="$2"; grasp_used=2 ;;
+    --host-b-config) config_b="$2"; grasp_used=2 ;;
+    --host-b-run-id) run_id_b="$2"; grasp_used=2 ;;
     --fault)
       case "$2" in kill-tunnel | link-down) fault="$2" ;; *) grasp_bad_usage "--fault: kill-tunnel or link-down, not '$2'" ;; esac
       grasp_used=2
@@ -125,7 +129,9 @@ on_host() {
 
 host_b_dir="$run_dir/host-b"
 mkdir -p "$host_b_dir"
-common=(--config "$config" --bin "$bin" --run-id "$run_id" --actors 1)
+common=(--bin "$bin" --actors 1)
+common_a=("${common[@]}" --config "$config" --run-id "$run_id")
+common_b=("${common[@]}" --config "${config_b:-$config}" --run-id "${run_id_b:-$run_id}")
 [ ${#tunnel_args_b[@]} -gt 0 ] || tunnel_args_b=("${tunnel_args[@]}")
 flags_a=() flags_b=()
 for arg in "${tunnel_args[@]}"; do flags_a+=(--tunnel-arg "$arg"); done
@@ -136,7 +142,7 @@ endpoint="tcp/$addr_a:$port"
 case " ${tunnel_args[*]} " in *" --tls-root-ca "*) endpoint="tls/$addr_a:$port" ;; esac
 
 echo "$grasp_script: run $run_id: host-a ($ns_a, $addr_a: learner, actor 0, tunnel on $endpoint), host-b ($ns_b, $addr_b: actor 1, tunnel)" >&2
-on_host "$ns_a" host-a "$logs/host-a.out" bash "$repo/deploy/run_local.sh" "${common[@]}" "${flags_a[@]}" "${learner_flags[@]}" \
+on_host "$ns_a" host-a "$logs/host-a.out" bash "$repo/deploy/run_local.sh" "${common_a[@]}" "${flags_a[@]}" "${learner_flags[@]}" \
   --run-dir "$run_dir" --first-actor 0 --listen "$endpoint"
 pid_a=$!
 # Host B once host A's tunnel listens (B's would retry, but 1-4 s apart).
@@ -145,7 +151,7 @@ for ((t = 0; t < 300; t++)); do
   grasp_alive "$pid_a" || break
   sleep 0.1
 done
-on_host "$ns_b" host-b "$logs/host-b.out" bash "$repo/deploy/run_local.sh" "${common[@]}" "${flags_b[@]}" \
+on_host "$ns_b" host-b "$logs/host-b.out" bash "$repo/deploy/run_local.sh" "${common_b[@]}" "${flags_b[@]}" \
   --run-dir "$host_b_dir" --first-actor 1 --connect "$endpoint"
 pid_b=$!
 

@@ -194,3 +194,28 @@ fn a_killed_tunnel_is_started_again_and_its_hosts_actor_rejoins() {
     let stdout = fault_run("kill-tunnel");
     assert!(lines(&stdout).contains_key("fault_killed_tunnel_pid"), "{stdout}");
 }
+
+/// Host B runs another run id, or a config with another observation preset
+/// (another protocol fingerprint): its tunnel's zenoh namespace differs, so
+/// nothing of it reaches host A's learner (which trains on and ends).
+#[test]
+fn a_host_of_another_run_or_fingerprint_is_kept_apart() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("b")).unwrap();
+    let other_preset = grasp_tests::write_test_config(&dir.path().join("b"), &[("observation.preset", "\"report\"")]);
+    for flags in [
+        vec!["--host-b-run-id".to_owned(), grasp_tests::unique_run_id("other")],
+        vec!["--host-b-config".to_owned(), other_preset.display().to_string()],
+    ] {
+        let run = tempfile::tempdir().unwrap();
+        let mut flags = flags;
+        flags.extend(["--host-b-wait".to_owned(), "2".to_owned()]);
+        let (out, stdout) = two_hosts(run.path(), &flags);
+        assert_eq!(out.status.code(), Some(1), "{flags:?}: {stdout}");
+        let lines = lines(&stdout);
+        assert_eq!(lines.get("host_a_exit_status"), Some(&"0"), "{flags:?}: {stdout}");
+        assert_eq!(count(&lines, "remote_batches"), 0, "{flags:?}: {stdout}");
+        assert!(count(&lines, "local_batches") > 0, "{flags:?}: {stdout}");
+        assert_eq!(lines.get("namespaces_left"), Some(&"0"), "{stdout}");
+    }
+}
