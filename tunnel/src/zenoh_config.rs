@@ -40,3 +40,55 @@ pub fn zenoh_config(settings: &Settings) -> Result<zenoh::Config, ZenohConfigErr
 fn json<T: serde::Serialize + ?Sized>(value: &T) -> String {
     serde_json::to_string(value).expect("strings and lists of strings serialise")
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    use clap::Parser;
+
+    use super::*;
+    use crate::settings::TunnelArgs;
+
+    #[derive(Debug, Parser)]
+    struct Cli {
+        #[command(flatten)]
+        tunnel: TunnelArgs,
+    }
+
+    fn settings(flags: &[&str]) -> Settings {
+        let config = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/config/fast.toml");
+        let config = config.display().to_string();
+        let args = [&["grasp-tunnel", "--config", &config, "--run-id", "r1"], flags].concat();
+        Settings::from_args(Cli::parse_from(args).tunnel).unwrap()
+    }
+
+    fn get(config: &zenoh::Config, key: &str) -> serde_json::Value {
+        serde_json::from_str(&config.get_json(key).unwrap()).unwrap()
+    }
+
+    /// Without flags the tunnel listens on the config's loopback endpoint
+    /// only, connects nowhere, and finds no peer by scouting.
+    #[test]
+    fn by_default_it_listens_on_loopback_only_and_does_not_scout() {
+        let config = zenoh_config(&settings(&[])).unwrap();
+        assert_eq!(get(&config, "listen/endpoints"), serde_json::json!(["tcp/127.0.0.1:7447"]));
+        assert_eq!(get(&config, "connect/endpoints"), serde_json::json!([]));
+        assert_eq!(get(&config, "scouting/multicast/enabled"), serde_json::json!(false));
+        assert_eq!(get(&config, "scouting/gossip/enabled"), serde_json::json!(false));
+        assert_eq!(get(&config, "mode"), serde_json::json!("peer"));
+    }
+
+    /// A host that only connects listens nowhere; keys live under the run's
+    /// namespace, which names the run and the protocol fingerprint.
+    #[test]
+    fn a_connecting_host_listens_nowhere_and_keys_are_the_runs() {
+        let settings = settings(&["--connect", "tcp/10.0.0.1:7447"]);
+        let config = zenoh_config(&settings).unwrap();
+        assert_eq!(get(&config, "listen/endpoints"), serde_json::json!([]));
+        assert_eq!(get(&config, "connect/endpoints"), serde_json::json!(["tcp/10.0.0.1:7447"]));
+        let namespace = get(&config, "namespace");
+        let fingerprint = grasp_protocol::transport::protocol_fingerprint(settings.config.observation.preset);
+        assert_eq!(namespace, serde_json::json!(format!("grasp/r1/{fingerprint:016x}")));
+    }
+}
