@@ -18,7 +18,7 @@ use crate::config::{Config, ACTION_DIM, MAX_OBSERVATION_DIM};
 use crate::evaluation::EvaluationRequest;
 
 use super::cleanup::Cleaner;
-use super::clock::monotonic_ns;
+use super::clock::{monotonic_ns, realtime_ns};
 use super::error::{
     ConnectError, LoanBatchError, PortCreateError, PublishBatchError, PublishEvalResultError, PublishRenderError,
     ReceiveMessageError, WaitError, WriteBatchError,
@@ -702,7 +702,7 @@ impl BatchWriter<'_> {
         header.loan_time_ns = loan_time_ns;
         header.port_id = port.port_id;
         header.host = port.host;
-        header.send_time_ns = monotonic_ns();
+        header.send_time_ns = realtime_ns();
         // SAFETY: slots 0..len were written by `push`, the rest just above.
         let sample = unsafe { sample.assume_init() };
         let delivered = sample.send().map_err(|cause| PublishBatchError::Send { actor_id, sequence, cause })?;

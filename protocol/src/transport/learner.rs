@@ -15,7 +15,7 @@ use crate::config::Config;
 use crate::evaluation::EvaluationRequest;
 
 use super::cleanup::{node_census, Cleaner};
-use super::clock::monotonic_ns;
+use super::clock::{monotonic_ns, realtime_ns};
 use super::error::{
     ConnectError, PortCreateError, PublishWeightsError, ReceiveMessageError, SendControlError, WaitError,
 };
@@ -55,7 +55,7 @@ impl ReceivedBatch {
 
     /// Milliseconds from the actor's send to now ([`BatchHeader::send_time_ns`]).
     pub fn latency_ms(&self) -> f64 {
-        monotonic_ns().saturating_sub(self.header().send_time_ns) as f64 / 1e6
+        realtime_ns().saturating_sub(self.header().send_time_ns) as f64 / 1e6
     }
 
     /// The actor's host (checked on arrival).

@@ -106,7 +106,7 @@ pub mod validate;
 mod wait;
 
 pub use actor::{ActorPort, ActorStats, BatchWriter, Control, EpisodeSummary, ReceivedWeights, StepEnd};
-pub use clock::monotonic_ns;
+pub use clock::{monotonic_ns, realtime_ns};
 pub use error::{
     ConnectError, LoanBatchError, NodeOpenError, PortCreateError, PublishBatchError, PublishEvalResultError,
     PublishRenderError, PublishWeightsError, ReceiveMessageError, RunIdError, SendControlError, ServiceOpenError,

@@ -138,10 +138,12 @@ pub struct BatchHeader {
     /// Entry k: the observation the batch's k-th truncated transition led
     /// to (see the module docs); entries from `truncations` on are zero.
     pub truncated_next_observations: [[f32; MAX_OBSERVATION_DIM]; MAX_TRUNCATIONS_PER_BATCH],
-    /// Writer's monotonic clock (ns) just before the send; the learner's
-    /// clock at receipt minus this is the batch's transport latency when
-    /// both share a clock (one machine; across machines it also holds the
-    /// clocks' offset). Only for measurements.
+    /// Writer's wall clock (`CLOCK_REALTIME`, ns since the Unix epoch) just
+    /// before the send; the learner's wall clock at receipt minus this is
+    /// the batch's transport latency, exact on one machine and, across
+    /// machines, off by their clocks' offset (NTP: about a millisecond; a
+    /// monotonic clock would be off by the difference of their boot times).
+    /// Only for measurements.
     pub send_time_ns: u64,
     /// The writing actor port, as a non-zero 64-bit hash of its iceoryx2
     /// publisher id: unique per actor process, and the same on every host
