@@ -9,11 +9,16 @@
 #   actors config run_dir iterations seed bin   the common flags (grasp_parse_flags)
 #   logs run_id prefix                          grasp_setup_run
 #   grasp_learner_pid grasp_actor_pid[ID]       grasp_start_learner, grasp_start_actor
+#   grasp_tunnel_pid                            grasp_start_tunnel
+# A caller that starts a tunnel sets grasp_with_tunnel=1 before
+# grasp_setup_run, so the tunnel binary is built (and checked) too.
 #   grasp_result[KEY]                           grasp_report, grasp_verify_run
 
 declare -a grasp_actor_pid=() grasp_actor_started_ms=()
 declare -A grasp_result=()
 grasp_learner_pid=""
+grasp_tunnel_pid=""
+grasp_with_tunnel="${grasp_with_tunnel:-0}"
 run_id=""
 prefix=""
 
@@ -84,9 +89,10 @@ grasp_check_flags() {
 }
 
 # grasp_bin_dir REPO [DIR]: prints the folder of the learner and actor
-# binaries: DIR if given, else the release build (built first unless
-# GRASP_SKIP_BUILD is set; deploy/env.sh provides libtorch). Exits 2 if
-# they are missing.
+# binaries (and grasp-tunnel when grasp_with_tunnel=1): DIR if given, else
+# the release build (built first unless GRASP_SKIP_BUILD is set;
+# deploy/env.sh provides libtorch; the tunnel, which links zenoh, only when
+# needed). Exits 2 if they are missing.
 grasp_bin_dir() {
   local repo="$1" bin="${2:-}"
   if [ -z "$bin" ]; then
@@ -95,10 +101,16 @@ grasp_bin_dir() {
     bin="${CARGO_TARGET_DIR:-$repo/target}/release"
     if [ -z "${GRASP_SKIP_BUILD:-}" ]; then
       echo "$grasp_script: building the release binaries (first use takes minutes)" >&2
-      (cd "$repo" && cargo build --release --locked --bins >&2)
+      local wanted=(--bin learner --bin actor)
+      [ "$grasp_with_tunnel" = 1 ] && wanted+=(--bin grasp-tunnel)
+      (cd "$repo" && cargo build --release --locked "${wanted[@]}" >&2)
     fi
   fi
   [ -x "$bin/learner" ] && [ -x "$bin/actor" ] || { echo "$grasp_script: no learner/actor binaries in $bin" >&2; exit 2; }
+  if [ "$grasp_with_tunnel" = 1 ] && [ ! -x "$bin/grasp-tunnel" ]; then
+    echo "$grasp_script: no grasp-tunnel binary in $bin" >&2
+    exit 2
+  fi
   (cd "$bin" && pwd)
 }
 
@@ -170,6 +182,15 @@ grasp_start_actor() {
   grasp_actor_started_ms[id]=$grasp_now_ms
 }
 
+# grasp_start_tunnel ARG...: this host's `grasp-tunnel` of the run with
+# ARG... added (--listen/--connect ...); its log appended to logs/tunnel.log.
+# Sets grasp_tunnel_pid.
+grasp_start_tunnel() {
+  grasp_spawn /dev/null "$logs/tunnel.log" "$bin/grasp-tunnel" --log-format json \
+    --config "$config" --run-id "$run_id" "$@"
+  grasp_tunnel_pid=$!
+}
+
 # grasp_alive PID...: true while one of them runs (ended children are
 # reaped by bash at once, so an ended one no longer counts).
 grasp_alive() {
@@ -192,14 +213,27 @@ grasp_wait_for() {
 
 # grasp_stop_all: every process this script started that still runs gets
 # SIGTERM (the learner then writes its final checkpoint and stops the
-# actors), 10 s to end, then SIGKILL; all are reaped.
+# actors), 10 s to end, then SIGKILL; all are reaped. The tunnel goes last,
+# half a second after the others ended: the learner's stop must still
+# reach the actors of other hosts.
 grasp_stop_all() {
-  local pids pid
+  local pids pid others=()
   mapfile -t pids < <(jobs -pr)
   [ ${#pids[@]} -gt 0 ] || return 0
-  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
-  grasp_wait_for 10 "${pids[@]}" || true
-  for pid in "${pids[@]}"; do
+  for pid in "${pids[@]}"; do [ "$pid" = "$grasp_tunnel_pid" ] || others+=("$pid"); done
+  if [ ${#others[@]} -gt 0 ]; then
+    grasp_stop_pids "${others[@]}"
+    [ ${#others[@]} = ${#pids[@]} ] || sleep 0.5
+  fi
+  [ ${#others[@]} = ${#pids[@]} ] || grasp_stop_pids "$grasp_tunnel_pid"
+}
+
+# grasp_stop_pids PID...: SIGTERM, 10 s to end, then SIGKILL; reaped.
+grasp_stop_pids() {
+  local pid
+  for pid in "$@"; do kill -TERM "$pid" 2>/dev/null || true; done
+  grasp_wait_for 10 "$@" || true
+  for pid in "$@"; do
     kill -KILL "$pid" 2>/dev/null || true
     wait "$pid" 2>/dev/null || true
   done
