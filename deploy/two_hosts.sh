@@ -286,6 +286,17 @@ print("other_host_batches", sum(len(v) for h, v in by_host.items() if h not in (
 print("remote_actor_ids", ",".join(sorted({str(b["actor_id"]) for b in by_host.get("host-b", [])})) or "none")
 print("local_batch_latency_ms_p50", p50("host-a"))
 print("remote_batch_latency_ms_p50", p50("host-b"))
+# Each host's samples and their policy lag (batches.jsonl's per-iteration "hosts").
+lag = {}
+for line in open(sys.argv[1]):
+    if line.strip():
+        for host, h in json.loads(line).get("hosts", {}).items():
+            s = lag.setdefault(host, [0, 0.0, 0])
+            s[0] += h["samples"]; s[1] += h["policy_lag_mean"] * h["samples"]; s[2] = max(s[2], h["policy_lag_max"])
+for key, host in (("local", "host-a"), ("remote", "host-b")):
+    samples, lag_sum, lag_max = lag.get(host, [0, 0.0, 0])
+    print(f"{key}_policy_lag_mean", f"{lag_sum / samples:.2f}" if samples else "none")
+    print(f"{key}_policy_lag_max", lag_max if samples else "none")
 named = set()
 for line in open(sys.argv[2]):
     try:

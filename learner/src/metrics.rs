@@ -1,5 +1,6 @@
 //! Per-iteration diagnostics, one JSON object per line in `DIR/metrics.jsonl`.
 
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -188,6 +189,46 @@ pub struct BatchesRecord {
     pub iteration: u64,
     /// Its batches.
     pub batches: Vec<crate::rollout::BatchId>,
+    /// Per actor host: how many of the iteration's samples came from it and
+    /// how old they were. With actors on other hosts (`grasp-tunnel`), the
+    /// remote hosts' policy lag. Empty in records written before it was kept.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub hosts: BTreeMap<String, HostSamples>,
+}
+
+impl BatchesRecord {
+    /// The record of `iteration`, which trained weights version
+    /// `trained_version` (the version before its update) on `batches`.
+    pub fn new(iteration: u64, trained_version: u64, batches: &[crate::rollout::BatchId]) -> Self {
+        let mut hosts: BTreeMap<String, HostSamples> = BTreeMap::new();
+        for b in batches {
+            let lag = trained_version.saturating_sub(b.policy_version);
+            let h = hosts.entry(b.host.clone()).or_default();
+            h.batches += 1;
+            h.samples += b.transitions;
+            h.lag_sum += lag * b.transitions;
+            h.policy_lag_max = h.policy_lag_max.max(lag);
+        }
+        for h in hosts.values_mut() {
+            h.policy_lag_mean = if h.samples == 0 { 0.0 } else { h.lag_sum as f64 / h.samples as f64 };
+        }
+        Self { iteration, batches: batches.to_vec(), hosts }
+    }
+}
+
+/// One host's share of an iteration's samples ([`BatchesRecord::hosts`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct HostSamples {
+    /// Batches from the host's actors.
+    pub batches: u64,
+    /// Their transitions.
+    pub samples: u64,
+    /// Mean over those samples of (trained version − the sample's version).
+    pub policy_lag_mean: f64,
+    /// The largest such lag.
+    pub policy_lag_max: u64,
+    #[serde(skip)]
+    lag_sum: u64,
 }
 
 /// Keeps only the records of `path` (JSON lines with an `iteration` field)
@@ -212,6 +253,38 @@ pub fn retain_up_to(path: &Path, iteration: u64) -> Result<(), MetricsError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn batch(host: &str, policy_version: u64, transitions: u64) -> crate::rollout::BatchId {
+        crate::rollout::BatchId {
+            actor_id: 0,
+            port: "00000000000000aa".into(),
+            host: host.into(),
+            latency_ms: 0.0,
+            sequence: 0,
+            policy_version,
+            transitions,
+        }
+    }
+
+    #[test]
+    fn a_batches_record_gives_each_hosts_samples_and_their_policy_lag() {
+        // Trained version 7: host a's batches are 0 and 2 versions old, b's 1.
+        let batches = [batch("a", 7, 256), batch("a", 5, 256), batch("b", 6, 128)];
+        let record = BatchesRecord::new(3, 7, &batches);
+        let a = &record.hosts["a"];
+        assert_eq!((a.batches, a.samples, a.policy_lag_max), (2, 512, 2));
+        assert!((a.policy_lag_mean - 1.0).abs() < 1e-12, "{a:?}");
+        let b = &record.hosts["b"];
+        assert_eq!((b.batches, b.samples, b.policy_lag_max), (1, 128, 1));
+        assert!((b.policy_lag_mean - 1.0).abs() < 1e-12, "{b:?}");
+        // Written and read back; records without hosts still read.
+        let line = serde_json::to_string(&record).unwrap();
+        assert!(line.contains("\"policy_lag_mean\"") && !line.contains("lag_sum"), "{line}");
+        let back: BatchesRecord = serde_json::from_str(&line).unwrap();
+        assert_eq!(back.hosts["a"].policy_lag_max, 2);
+        let old: BatchesRecord = serde_json::from_str(r#"{"iteration": 1, "batches": []}"#).unwrap();
+        assert!(old.hosts.is_empty());
+    }
 
     #[test]
     fn a_line_cut_mid_write_is_dropped_and_a_bad_complete_line_is_an_error() {

@@ -103,9 +103,9 @@ pub struct BatchId {
     #[serde(default)]
     pub host: String,
     /// From the actor's send to the learner's receive (ms), on the two
-    /// processes' monotonic clocks: a latency when they share one (one
-    /// machine, as in `deploy/two_hosts.sh`); across machines it also holds
-    /// the clocks' offset. 0 in records written before it was recorded.
+    /// machines' wall clocks (`BatchHeader::send_time_ns`): exact on one
+    /// machine (as in `deploy/two_hosts.sh`); across machines it also holds
+    /// their clocks' offset. 0 in records written before it was recorded.
     #[serde(default)]
     pub latency_ms: f64,
     /// The batch's sequence number from that port.

@@ -204,7 +204,8 @@ fn iterate_until_done(
         log.tensorboard.write_iteration(&m)?;
         let batches = source.collected_batches();
         if !batches.is_empty() {
-            let record = metrics::BatchesRecord { iteration: m.iteration, batches: batches.to_vec() };
+            // The update made version m.policy_version from the one before it.
+            let record = metrics::BatchesRecord::new(m.iteration, m.policy_version.saturating_sub(1), batches);
             metrics::append_line(&dir.batches(), &record)?;
         }
         log.history.push(m);

@@ -150,13 +150,19 @@ fn a_host_whose_certificate_another_ca_signed_is_refused() {
     flags.extend(tls_flags("--host-b-tunnel-arg", &theirs));
     flags.extend(["--host-b-wait".to_owned(), "3".to_owned()]);
     let (out, stdout) = two_hosts(dir.path(), &flags);
-    assert_eq!(out.status.code(), Some(1), "{stdout}");
-    let lines = lines(&stdout);
-    assert_eq!(lines.get("host_a_exit_status"), Some(&"0"), "{stdout}");
-    assert_eq!(count(&lines, "remote_batches"), 0, "{stdout}");
-    assert!(count(&lines, "local_batches") > 0, "{stdout}");
+    assert_host_b_was_kept_out(&out, &stdout, "another CA");
     assert!(stdout.contains("no batch from host-b's actor was used"), "{stdout}");
-    assert_eq!(lines.get("namespaces_left"), Some(&"0"), "{stdout}");
+}
+
+/// The run failed its two-host check (exit 1) because nothing of host B
+/// reached the learner, while host A trained and left nothing behind.
+fn assert_host_b_was_kept_out(out: &std::process::Output, stdout: &str, case: &str) {
+    assert_eq!(out.status.code(), Some(1), "{case}: {stdout}");
+    let lines = lines(stdout);
+    assert_eq!(lines.get("host_a_exit_status"), Some(&"0"), "{case}: {stdout}");
+    assert_eq!(count(&lines, "remote_batches"), 0, "{case}: {stdout}");
+    assert!(count(&lines, "local_batches") > 0, "{case}: {stdout}");
+    assert_eq!(lines.get("namespaces_left"), Some(&"0"), "{case}: {stdout}");
 }
 
 /// A fault on host B mid-run: the script waits for 2 of host B's batches,
@@ -211,11 +217,6 @@ fn a_host_of_another_run_or_fingerprint_is_kept_apart() {
         let mut flags = flags;
         flags.extend(["--host-b-wait".to_owned(), "2".to_owned()]);
         let (out, stdout) = two_hosts(run.path(), &flags);
-        assert_eq!(out.status.code(), Some(1), "{flags:?}: {stdout}");
-        let lines = lines(&stdout);
-        assert_eq!(lines.get("host_a_exit_status"), Some(&"0"), "{flags:?}: {stdout}");
-        assert_eq!(count(&lines, "remote_batches"), 0, "{flags:?}: {stdout}");
-        assert!(count(&lines, "local_batches") > 0, "{flags:?}: {stdout}");
-        assert_eq!(lines.get("namespaces_left"), Some(&"0"), "{stdout}");
+        assert_host_b_was_kept_out(&out, &stdout, &format!("{flags:?}"));
     }
 }
