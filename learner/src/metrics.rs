@@ -200,18 +200,23 @@ impl BatchesRecord {
     /// The record of `iteration`, which trained weights version
     /// `trained_version` (the version before its update) on `batches`.
     pub fn new(iteration: u64, trained_version: u64, batches: &[crate::rollout::BatchId]) -> Self {
-        let mut hosts: BTreeMap<String, HostSamples> = BTreeMap::new();
+        // Per host: its samples and the sum of their lags.
+        let mut sums: BTreeMap<String, (HostSamples, u64)> = BTreeMap::new();
         for b in batches {
             let lag = trained_version.saturating_sub(b.policy_version);
-            let h = hosts.entry(b.host.clone()).or_default();
+            let (h, lag_sum) = sums.entry(b.host.clone()).or_default();
             h.batches += 1;
             h.samples += b.transitions;
-            h.lag_sum += lag * b.transitions;
+            *lag_sum += lag * b.transitions;
             h.policy_lag_max = h.policy_lag_max.max(lag);
         }
-        for h in hosts.values_mut() {
-            h.policy_lag_mean = if h.samples == 0 { 0.0 } else { h.lag_sum as f64 / h.samples as f64 };
-        }
+        let hosts = sums
+            .into_iter()
+            .map(|(host, (mut h, lag_sum))| {
+                h.policy_lag_mean = if h.samples == 0 { 0.0 } else { lag_sum as f64 / h.samples as f64 };
+                (host, h)
+            })
+            .collect();
         Self { iteration, batches: batches.to_vec(), hosts }
     }
 }
@@ -227,8 +232,6 @@ pub struct HostSamples {
     pub policy_lag_mean: f64,
     /// The largest such lag.
     pub policy_lag_max: u64,
-    #[serde(skip)]
-    lag_sum: u64,
 }
 
 /// Keeps only the records of `path` (JSON lines with an `iteration` field)

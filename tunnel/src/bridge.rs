@@ -25,15 +25,7 @@ use crate::settings::Settings;
 use crate::zenoh_config::zenoh_config;
 
 /// The services the tunnel carries: every service of the run.
-pub const CARRIED: [&str; 7] = [
-    name::BATCHES,
-    name::LEARNER_WAKEUP,
-    name::WEIGHTS,
-    name::CONTROL,
-    name::ACTOR_WAKEUP,
-    name::EVAL_RESULTS,
-    name::RENDERS,
-];
+const CARRIED: [&str; 7] = name::ALL;
 
 /// The private service through which this process names the run's
 /// services to iceoryx2's tunnel.

@@ -98,6 +98,9 @@ pub mod name {
     pub const EVAL_RESULTS: &str = "grasp/eval_results";
     /// Rendered animations.
     pub const RENDERS: &str = "grasp/renders";
+    /// Every service of a run ([`super::RunServices::open`] opens them all;
+    /// a host's tunnel carries exactly these).
+    pub const ALL: [&str; 7] = [BATCHES, LEARNER_WAKEUP, WEIGHTS, CONTROL, ACTOR_WAKEUP, EVAL_RESULTS, RENDERS];
 }
 
 /// Event ids on the wake-up services.
