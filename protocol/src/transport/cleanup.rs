@@ -12,10 +12,8 @@ use iceoryx2::prelude::*;
 
 use crate::config::TransportConfig;
 
-use super::node::{iceoryx2_config, RunId};
-
-/// Where POSIX shared memory lives on Linux.
-const SHM_DIR: &str = "/dev/shm";
+use super::namespace::{iceoryx2_config, SHM_DIR};
+use super::run_id::RunId;
 
 /// Runs dead-node cleanup at a fixed interval.
 #[derive(Debug)]

@@ -11,17 +11,6 @@ use iceoryx2::service::builder::event::EventOpenOrCreateError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
 use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 
-/// A run id that cannot name files.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "run id {id:?} is invalid: use 1 to {max} letters, digits, '_' or '-'",
-    max = super::node::MAX_RUN_ID_LEN
-)]
-pub struct RunIdError {
-    /// The rejected id.
-    pub id: String,
-}
-
 /// Opening this process's iceoryx2 node failed.
 #[derive(Debug, thiserror::Error)]
 pub enum NodeOpenError {
@@ -170,6 +159,17 @@ pub enum ConnectError {
     LearnerRunning {
         /// The run.
         run: String,
+    },
+    /// The run's end mark could not be cleared (the learner serves the run again).
+    #[error(
+        "{path}: cannot remove the run's end mark: {source}; check that iceoryx2's folder is writable by this user"
+    )]
+    EndMark {
+        /// The mark.
+        path: std::path::PathBuf,
+        /// What the operating system said.
+        #[source]
+        source: std::io::Error,
     },
     /// A service could not be opened; a foreign protocol is refused here.
     #[error("run {run}: {source}")]

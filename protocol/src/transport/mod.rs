@@ -19,7 +19,7 @@
 //!   iceoryx2 listener in a WaitSet; nothing spins. They return
 //!   [`Wake::TerminationRequest`] on SIGINT/SIGTERM.
 //! - **Isolation**: each run has its own iceoryx2 prefix
-//!   (`transport.iceoryx2_prefix` + [`RunId`]), see [`node`].
+//!   (`transport.iceoryx2_prefix` + [`RunId`]), see [`namespace`].
 //! - **Safety**: every received message is checked ([`validate`]); bad
 //!   ones are rejected with a logged reason and counted, never a panic. A
 //!   process with another layout or preset is refused on connect
@@ -100,7 +100,9 @@ mod error;
 mod fingerprint;
 mod learner;
 pub mod messages;
+pub mod namespace;
 pub mod node;
+mod run_id;
 pub mod services;
 pub mod validate;
 mod wait;
@@ -109,8 +111,8 @@ pub use actor::{ActorPort, ActorStats, BatchWriter, Control, EpisodeSummary, Rec
 pub use clock::{monotonic_ns, realtime_ns};
 pub use error::{
     ConnectError, LoanBatchError, NodeOpenError, PortCreateError, PublishBatchError, PublishEvalResultError,
-    PublishRenderError, PublishWeightsError, ReceiveMessageError, RunIdError, SendControlError, ServiceOpenError,
-    WaitError, WriteBatchError,
+    PublishRenderError, PublishWeightsError, ReceiveMessageError, SendControlError, ServiceOpenError, WaitError,
+    WriteBatchError,
 };
 pub use fingerprint::{protocol_fingerprint, PROTOCOL_VERSION};
 pub use learner::{LearnerPort, LearnerStats, ReceivedBatch, ReceivedRender};
@@ -118,5 +120,5 @@ pub use messages::{
     BatchHeader, ControlKind, ControlMessage, EpisodeStats, EvalResult, HostName, HostNameError, NormaliserStats,
     RenderHeader, Transition, WeightsHeader, GIF_SIGNATURE, HOST_NAME_BYTES, MAX_TRUNCATIONS_PER_BATCH,
 };
-pub use node::RunId;
+pub use run_id::{RunId, RunIdError, MAX_RUN_ID_LEN};
 pub use wait::Wake;

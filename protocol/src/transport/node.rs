@@ -1,10 +1,8 @@
-//! Run isolation and nodes: every run has its own iceoryx2 prefix
-//! (`transport.iceoryx2_prefix` + run id + `_`), so its files in `/dev/shm`
-//! and `/tmp/iceoryx2` cannot meet another run's, and each process of the
-//! run opens one [`RunNode`] under it, which leaves nothing behind when the
-//! run's last one is dropped.
+//! Nodes: each process of a run opens one [`RunNode`] under the run's
+//! iceoryx2 prefix ([`super::namespace`]), which leaves nothing behind when
+//! the run's last one is dropped; and the node names that tell a learner,
+//! an actor and a tunnel apart.
 
-use core::fmt;
 use core::ops::Deref;
 
 use iceoryx2::config::Config as IoxConfig;
@@ -12,40 +10,10 @@ use iceoryx2::prelude::*;
 
 use crate::config::TransportConfig;
 
-use super::error::{NodeOpenError, RunIdError};
-
-/// The longest run id (bytes).
-pub const MAX_RUN_ID_LEN: usize = 48;
-
-/// A run's name: 1 to [`MAX_RUN_ID_LEN`] letters, digits, `_` or `-`. Every
-/// process of a run is given the same one (the launcher's `--run-id`).
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
-pub struct RunId(String);
-
-impl RunId {
-    /// Checks `id`.
-    pub fn new(id: &str) -> Result<Self, RunIdError> {
-        let ok = !id.is_empty()
-            && id.len() <= MAX_RUN_ID_LEN
-            && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
-        if ok {
-            Ok(Self(id.to_owned()))
-        } else {
-            Err(RunIdError { id: id.to_owned() })
-        }
-    }
-
-    /// The id as given.
-    pub fn as_str(&self) -> &str {
-        &self.0
-    }
-}
-
-impl fmt::Display for RunId {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
+use super::cleanup::remove_leftovers;
+use super::error::NodeOpenError;
+use super::namespace::{iceoryx2_config, run_prefix};
+use super::run_id::RunId;
 
 /// The learner's node name.
 pub const LEARNER_NODE_NAME: &str = "learner";
@@ -63,21 +31,6 @@ pub fn actor_id_of_node(name: &str) -> Option<u32> {
     let id = name.strip_prefix("actor-")?;
     // Only the canonical spelling (no sign, no leading zero).
     id.parse().ok().filter(|n: &u32| n.to_string() == id)
-}
-
-/// The iceoryx2 file prefix of `run`: `<iceoryx2_prefix><run>_`.
-pub fn run_prefix(transport: &TransportConfig, run: &RunId) -> String {
-    format!("{}{}_", transport.iceoryx2_prefix, run)
-}
-
-/// The iceoryx2 configuration of `run`: iceoryx2's built-in defaults (no
-/// config file is searched, so every process agrees) with the run's prefix.
-pub fn iceoryx2_config(transport: &TransportConfig, run: &RunId) -> IoxConfig {
-    let mut config = IoxConfig::default();
-    let prefix = run_prefix(transport, run);
-    // Both parts were checked to be short and made of [A-Za-z0-9_-].
-    config.global.prefix = FileName::new(prefix.as_bytes()).expect("a checked prefix is a valid file name");
-    config
 }
 
 /// This process's node of a run, used as the iceoryx2 [`Node`] it holds.
@@ -111,7 +64,7 @@ struct LeftoverSweep {
 
 impl Drop for LeftoverSweep {
     fn drop(&mut self) {
-        super::cleanup::remove_leftovers(&self.config, &self.run);
+        remove_leftovers(&self.config, &self.run);
     }
 }
 

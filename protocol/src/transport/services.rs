@@ -17,7 +17,9 @@
 //!
 //! Every limit leaves room for this host's tunnel (`grasp-tunnel`), which
 //! holds one publisher and one subscriber (or one notifier and one listener)
-//! on each service, on two nodes: [`TUNNEL_PORTS`], [`TUNNEL_NODES`].
+//! on each service, on two nodes: [`TUNNEL_PORTS`], [`TUNNEL_NODES`]; and
+//! on each event service one more listener, its wake-up
+//! ([`TUNNEL_WAKE_LISTENERS`]).
 
 use iceoryx2::prelude::*;
 use iceoryx2::service::attribute::{AttributeSet, AttributeVerifier};
@@ -129,6 +131,10 @@ pub mod event {
 /// Ports of each kind a host's tunnel holds on every service (it forwards
 /// what local writers send and writes what remote ones sent).
 pub const TUNNEL_PORTS: usize = 1;
+/// Listeners a tunnel holds on each event service besides [`TUNNEL_PORTS`]:
+/// the wake-up of its bridge, which carries a send across as soon as it
+/// is notified.
+pub const TUNNEL_WAKE_LISTENERS: usize = 1;
 /// Nodes a tunnel opens every service on: its own (which opens the services
 /// with the run's attributes first) and iceoryx2's tunnel's.
 pub const TUNNEL_NODES: usize = 2;
@@ -427,11 +433,13 @@ pub fn learner_wakeup_service(
     node: &Node<ipc::Service>,
     contract: &Contract,
 ) -> Result<EventService, ServiceOpenError> {
-    event_service(node, contract, name::LEARNER_WAKEUP, contract.max_nodes(), contract.max_other())
+    let listeners = contract.max_other() + TUNNEL_WAKE_LISTENERS;
+    event_service(node, contract, name::LEARNER_WAKEUP, contract.max_nodes(), listeners)
 }
 
 /// `actor_wakeup`: the learner notifies [`event::WEIGHTS`] and
 /// [`event::CONTROL`]; every actor listens.
 pub fn actor_wakeup_service(node: &Node<ipc::Service>, contract: &Contract) -> Result<EventService, ServiceOpenError> {
-    event_service(node, contract, name::ACTOR_WAKEUP, contract.max_other(), contract.max_nodes())
+    let listeners = contract.max_nodes() + TUNNEL_WAKE_LISTENERS;
+    event_service(node, contract, name::ACTOR_WAKEUP, contract.max_other(), listeners)
 }
