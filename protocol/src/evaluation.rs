@@ -12,6 +12,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
+use crate::config::TrainingConfig;
 use crate::seeds::SeedSet;
 
 /// Which episodes an evaluation runs: indices `first_episode..first_episode +
@@ -32,6 +33,22 @@ impl EvaluationRequest {
     /// Episodes `0..episodes` of `seeds`.
     pub fn first(seeds: SeedSet, episodes: u64) -> Self {
         Self { seeds, first_episode: 0, episodes }
+    }
+
+    /// Every evaluation during a run of `training` (the stopping rule's):
+    /// episodes `0..training.eval_episodes` of `SeedSet::evaluation(eval_seed)`,
+    /// the same starts every time, so versions are compared on them.
+    pub fn stopping(training: &TrainingConfig) -> Self {
+        Self::first(SeedSet::evaluation(training.eval_seed), training.eval_episodes)
+    }
+
+    /// The final evaluation of a run of `training`: episodes
+    /// `0..training.final_eval_episodes` of `SeedSet::final_evaluation(eval_seed)`,
+    /// whose seeds no training episode and no stopping evaluation uses. The
+    /// one definition the learner's final evaluation and the ceiling search
+    /// (`actor ceiling`) both use.
+    pub fn final_evaluation(training: &TrainingConfig) -> Self {
+        Self::first(SeedSet::final_evaluation(training.eval_seed), training.final_eval_episodes)
     }
 
     /// The seed of the request's `i`-th episode (`i < episodes`).
@@ -139,6 +156,13 @@ impl EvaluationTotals {
         self.ends.success as f64 / self.episodes.max(1) as f64
     }
 
+    /// Wilson's score interval's lower end for the success rate at `z`
+    /// standard errors (1.96: 95 % two-sided): the rate the episodes show
+    /// with the luck of a small sample taken out. 0 when no episode ran.
+    pub fn success_rate_lower_bound(&self, z: f64) -> f64 {
+        wilson_lower_bound(self.ends.success, self.episodes, z)
+    }
+
     /// Mean undiscounted return per episode (0 when none ran).
     pub fn mean_return(&self) -> f64 {
         self.return_sum / self.episodes.max(1) as f64
@@ -154,14 +178,66 @@ impl EvaluationTotals {
     /// with every remaining episode a success the rate would stay below it.
     /// The same comparison as `success_rate() >= target` on the whole.
     pub fn can_still_reach(&self, target: f64, episodes: u64) -> bool {
+        self.can_still_clear(&StoppingRule { target_success_rate: target, confidence_z: 0.0 }, episodes)
+    }
+
+    /// Whether these episodes, the first of an evaluation of `episodes`,
+    /// still allow the whole to meet `rule`: true unless even with every
+    /// remaining episode a success it would not. The same test
+    /// [`StoppingRule::is_met`] makes on the whole.
+    pub fn can_still_clear(&self, rule: &StoppingRule, episodes: u64) -> bool {
         let remaining = episodes.saturating_sub(self.episodes);
-        (self.ends.success + remaining) as f64 / episodes.max(1) as f64 >= target
+        rule.is_met_by(self.ends.success + remaining, episodes)
     }
 
     /// Whether the end counts add up to the episodes and the sums are finite.
     pub fn is_consistent(&self) -> bool {
         self.ends.total() == self.episodes && self.return_sum.is_finite()
     }
+}
+
+/// When an evaluation stops a run: its success rate clears
+/// `training.target_success_rate` with `training.target_confidence_z`
+/// standard errors to spare (Wilson's lower bound; z = 0: the rate itself).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StoppingRule {
+    /// The rate to clear.
+    pub target_success_rate: f64,
+    /// Standard errors of Wilson's score interval (0: the point estimate).
+    pub confidence_z: f64,
+}
+
+impl StoppingRule {
+    /// The rule of a run of `training`.
+    pub fn of(training: &TrainingConfig) -> Self {
+        Self { target_success_rate: training.target_success_rate, confidence_z: training.target_confidence_z }
+    }
+
+    /// Whether an evaluation with these totals stops the run.
+    pub fn is_met(&self, totals: &EvaluationTotals) -> bool {
+        self.is_met_by(totals.successes(), totals.episodes)
+    }
+
+    /// Whether `successes` of `episodes` stop the run. With z = 0 exactly
+    /// `successes / episodes >= target` (Wilson's bound is the rate then).
+    pub fn is_met_by(&self, successes: u64, episodes: u64) -> bool {
+        episodes > 0 && wilson_lower_bound(successes, episodes, self.confidence_z) >= self.target_success_rate
+    }
+}
+
+/// Wilson's score interval's lower end for `successes` of `n` trials at `z`
+/// standard errors: (p + z²/2n − z·√(p(1 − p)/n + z²/4n²)) / (1 + z²/n),
+/// p = successes/n; 0 when `n` is 0.
+pub fn wilson_lower_bound(successes: u64, n: u64, z: f64) -> f64 {
+    if n == 0 {
+        return 0.0;
+    }
+    let (k, n) = (successes.min(n) as f64, n as f64);
+    let p = k / n;
+    let z2 = z * z;
+    let centre = p + z2 / (2.0 * n);
+    let spread = z * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    ((centre - spread) / (1.0 + z2 / n)).max(0.0)
 }
 
 /// The JSON form: the sums, and the means beside them for people (ignored
@@ -212,6 +288,19 @@ impl TryFrom<EvaluationJson> for EvaluationTotals {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Wilson's lower bound against values worked out by hand from the
+    /// formula (z = 1.96): 190 of 200 → 0.91042, 200 of 200 → 0.98115,
+    /// 485 of 500 → 0.95110; none of 10 → 0; no trials → 0.
+    #[test]
+    fn wilsons_lower_bound_matches_hand_computed_values() {
+        for (k, n, want) in [(190, 200, 0.910_421), (200, 200, 0.981_154), (485, 500, 0.951_096), (0, 10, 0.0)] {
+            let got = wilson_lower_bound(k, n, 1.96);
+            assert!((got - want).abs() < 1e-6, "{k} of {n}: {got} against {want}");
+        }
+        assert_eq!(wilson_lower_bound(0, 0, 1.96), 0.0);
+        assert!(wilson_lower_bound(199, 200, 1.96) < 199.0 / 200.0, "below the point estimate");
+    }
 
     #[test]
     fn parts_add_up_to_the_whole_and_means_come_from_the_sums() {
@@ -269,9 +358,51 @@ mod tests {
                         });
                         assert_eq!(part.can_still_reach(target, n), any_whole_reaches, "n {n} k {k} s {successes}");
                         assert_eq!(best, any_whole_reaches);
+                        // With a confidence margin the same holds against the
+                        // rule's own test on the whole.
+                        for z in [0.0, 1.0, 1.96] {
+                            let rule = StoppingRule { target_success_rate: target, confidence_z: z };
+                            let any_whole_clears = (0..=n - k).any(|more| {
+                                let mut whole = part;
+                                for i in 0..n - k {
+                                    let o = if i < more { EpisodeOutcome::Success } else { EpisodeOutcome::TimeLimit };
+                                    whole.record(o, 0.0, 1);
+                                }
+                                rule.is_met(&whole)
+                            });
+                            assert_eq!(
+                                part.can_still_clear(&rule, n),
+                                any_whole_clears,
+                                "z {z} n {n} k {k} s {successes}"
+                            );
+                        }
                     }
                 }
             }
         }
+    }
+
+    /// z = 0 is the point estimate, bit for bit (the presets that keep the
+    /// old rule stop where they stopped); z = 1.96 asks more of a small
+    /// evaluation: 0.95 of 200 reads 0.95 but clears only 0.91.
+    #[test]
+    fn the_stopping_rule_is_the_point_estimate_at_z_0_and_wilsons_bound_above() {
+        for n in [1u64, 7, 100, 200, 500] {
+            for k in 0..=n {
+                let mut t = EvaluationTotals::default();
+                for i in 0..n {
+                    t.record(if i < k { EpisodeOutcome::Success } else { EpisodeOutcome::Fell }, 0.0, 1);
+                }
+                assert_eq!(t.success_rate_lower_bound(0.0), t.success_rate(), "n {n} k {k}");
+                for target in [0.5, 0.7, 0.95, 0.98] {
+                    let point = StoppingRule { target_success_rate: target, confidence_z: 0.0 };
+                    assert_eq!(point.is_met(&t), t.success_rate() >= target, "n {n} k {k} target {target}");
+                }
+            }
+        }
+        let rule = StoppingRule { target_success_rate: 0.93, confidence_z: 1.96 };
+        assert!(!rule.is_met_by(190, 200), "0.95 of 200: lower bound 0.910");
+        assert!(rule.is_met_by(194, 200), "0.97 of 200: lower bound 0.936");
+        assert!(!StoppingRule { target_success_rate: 0.0, confidence_z: 1.96 }.is_met_by(0, 0), "no episodes, no stop");
     }
 }

@@ -1,6 +1,7 @@
 //! FNV-1a, 64 bit: the one small hash of the crate, stable across builds
 //! and platforms, for the protocol and policy-layout fingerprints and the
-//! policy files' content checks (detects corruption, not tampering).
+//! policy files' content checks (detects corruption, not tampering), and
+//! the tests' hashes of episodes (`actor/tests/fixed_scene.rs`).
 
 const OFFSET_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
 const PRIME: u64 = 0x0000_0100_0000_01b3;
@@ -9,16 +10,22 @@ const FIELD_SEPARATOR: u8 = 0xff;
 
 /// An FNV-1a hasher fed byte by byte.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Fnv1a64(u64);
+pub struct Fnv1a64(u64);
+
+impl Default for Fnv1a64 {
+    fn default() -> Self {
+        Self::new()
+    }
+}
 
 impl Fnv1a64 {
     /// A hasher with nothing fed yet.
-    pub(crate) fn new() -> Self {
+    pub fn new() -> Self {
         Self(OFFSET_BASIS)
     }
 
     /// Feeds `bytes`.
-    pub(crate) fn write(&mut self, bytes: &[u8]) {
+    pub fn write(&mut self, bytes: &[u8]) {
         for &b in bytes {
             self.0 ^= u64::from(b);
             self.0 = self.0.wrapping_mul(PRIME);
@@ -28,18 +35,18 @@ impl Fnv1a64 {
     /// Feeds `bytes`, then the separator byte `0xff`, so a sequence of
     /// fields hashes apart from the same bytes split otherwise (`"ab", "c"`
     /// and `"a", "bc"` differ).
-    pub(crate) fn write_field(&mut self, bytes: &[u8]) {
+    pub fn write_field(&mut self, bytes: &[u8]) {
         self.write(bytes);
         self.write(&[FIELD_SEPARATOR]);
     }
 
     /// Feeds `value` as one field of 8 little-endian bytes.
-    pub(crate) fn write_u64_field(&mut self, value: u64) {
+    pub fn write_u64_field(&mut self, value: u64) {
         self.write_field(&value.to_le_bytes());
     }
 
     /// The hash of everything fed so far.
-    pub(crate) fn finish(self) -> u64 {
+    pub fn finish(self) -> u64 {
         self.0
     }
 }

@@ -19,10 +19,11 @@
 
 pub mod config;
 pub mod evaluation;
-mod hash;
+pub mod hash;
 pub mod logging;
 pub mod policy;
 pub mod process;
+pub mod run_dir;
 pub mod seeds;
 pub mod sweep;
 pub mod transport;

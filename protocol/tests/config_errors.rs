@@ -151,6 +151,28 @@ fn both_presets_load_and_the_training_section_is_checked() {
     let text = report_text().replace("target_success_rate = 0.7", "target_success_rate = -0.1");
     let err = load_variant(dir.path(), &text).unwrap_err().to_string();
     assert!(err.contains("training.target_success_rate"), "{err}");
+    let text = report_text().replace("target_confidence_z = 0.0", "target_confidence_z = -1.0");
+    let err = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(err.contains("training.target_confidence_z") && err.contains("[0, 5]"), "{err}");
+}
+
+/// `[ceiling]`: its schedules must stay within the action limits (they
+/// would be clipped otherwise), and its ranges must be ranges.
+#[test]
+fn a_ceiling_search_faster_than_the_action_limits_is_refused_naming_both_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let robust =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/robust.toml")).unwrap();
+    let text = robust.replace("angular_speed_rad_s = [0.5, 3.0]", "angular_speed_rad_s = [0.5, 4.0]");
+    assert_ne!(text, robust, "robust.toml's [ceiling] has the line this test edits");
+    let err = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(
+        err.contains("ceiling.angular_speed_rad_s") && err.contains("control.max_angular_speed_rad_s = 3"),
+        "{err}"
+    );
+    let text = robust.replace("travel_y_m = [-0.15, 0.3]", "travel_y_m = [0.3, -0.15]");
+    let err = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(err.contains("ceiling.travel_y_m") && err.contains("lo <= hi"), "{err}");
 }
 
 #[test]
@@ -293,7 +315,32 @@ fn a_malformed_tunnel_endpoint_is_named() {
         let message = load_variant(dir.path(), &text).unwrap_err().to_string();
         assert!(message.contains("tunnel.listen") && message.contains(what), "{bad}: {message}");
     }
-    let text = report_text().replace("poll_period_ms = 10", "poll_period_ms = 0");
+    let text = report_text().replace("poll_period_ms = 1000", "poll_period_ms = 0");
     let message = load_variant(dir.path(), &text).unwrap_err().to_string();
     assert!(message.contains("tunnel.poll_period_ms"), "{message}");
+}
+
+/// `randomisation.max_redraws`: a bounded count, refused naming the key past it.
+#[test]
+fn too_many_redraws_of_unservable_starts_are_refused_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let robust =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/robust.toml")).unwrap();
+    let text = robust.replace("max_redraws = 20", "max_redraws = 5000");
+    assert_ne!(text, robust, "robust.toml has the line this test edits");
+    let err = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(err.contains("randomisation.max_redraws") && err.contains("at most 1000"), "{err}");
+    let err = load_variant(dir.path(), &robust.replace("max_redraws = 20\n", "")).unwrap_err().to_string();
+    assert!(err.contains("max_redraws"), "a missing key is named: {err}");
+}
+
+/// `training.run_ended_grace_s`: a late actor's wait for a resuming learner
+/// cannot outlast the wait for any learner.
+#[test]
+fn a_run_ended_grace_longer_than_the_learners_timeout_is_refused_naming_both() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replace("run_ended_grace_s = 10.0", "run_ended_grace_s = 90.0");
+    assert_ne!(text, report_text(), "report.toml has the line this test edits");
+    let err = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(err.contains("training.run_ended_grace_s") && err.contains("60"), "{err}");
 }

@@ -1,4 +1,4 @@
-//! The README's observation table is the presets' field list
+//! The observation table of docs/simulation.md is the presets' field list
 //! (`ObservationPreset::fields`, the one definition of the order), written
 //! out: this test fails when the two disagree and prints the table to paste.
 
@@ -9,7 +9,7 @@ use grasp_protocol::config::{ObservationField, ObservationPreset};
 const BEGIN: &str = "<!-- observation table: generated from protocol::config::ObservationPreset::fields -->";
 const END: &str = "<!-- end of observation table -->";
 
-/// The table as the README must hold it.
+/// The table as docs/simulation.md must hold it.
 fn expected_table() -> String {
     let mut out = String::from("| name | meaning |");
     for preset in ObservationPreset::ALL {
@@ -44,11 +44,15 @@ fn expected_table() -> String {
 }
 
 #[test]
-fn the_readme_lists_every_observation_entry_in_the_presets_order() {
-    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md")).unwrap();
-    let start = readme.find(BEGIN).map(|i| i + BEGIN.len() + 1).expect("the README has the observation table marker");
-    let end = readme[start..].find(END).map(|i| start + i).expect("the README closes the observation table");
-    let found = &readme[start..end];
+fn the_simulation_doc_lists_every_observation_entry_in_the_presets_order() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/simulation.md");
+    let doc = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let start = doc
+        .find(BEGIN)
+        .map(|i| i + BEGIN.len() + 1)
+        .expect("docs/simulation.md has the observation table's opening marker");
+    let end = doc[start..].find(END).map(|i| start + i).expect("docs/simulation.md closes the observation table");
+    let found = &doc[start..end];
     let expected = expected_table();
-    assert_eq!(found, expected, "README.md's observation table is out of date; replace it by:\n{expected}");
+    assert_eq!(found, expected, "docs/simulation.md's observation table is out of date; replace it by:\n{expected}");
 }

@@ -7,7 +7,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use grasp_protocol::config::Config;
-use grasp_protocol::transport::node::{open_node, run_prefix};
+use grasp_protocol::transport::namespace::run_prefix;
+use grasp_protocol::transport::node::open_node;
 use grasp_protocol::transport::services::{Contract, RunServices};
 use grasp_protocol::transport::{ActorPort, LearnerPort, NormaliserStats, RunId, StepEnd, Wake};
 

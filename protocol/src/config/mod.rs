@@ -5,6 +5,7 @@
 //! hidden in code), unknown keys are errors, and every value is range-checked
 //! by [`Config::load`], so a typo fails loudly and names the key.
 
+mod ceiling;
 mod control;
 mod episode;
 mod error;
@@ -27,6 +28,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub use ceiling::CeilingConfig;
 pub use control::ControlConfig;
 pub use episode::EpisodeConfig;
 pub use error::{ConfigLoadError, InvalidValue};
@@ -83,6 +85,10 @@ pub struct Config {
     /// and `[path]` (see [`RandomisationConfig`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub randomisation: Option<RandomisationConfig>,
+    /// The search for what can be picked at all (`actor ceiling`); absent:
+    /// the preset does not define one (see [`CeilingConfig`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ceiling: Option<CeilingConfig>,
 }
 
 impl Config {
@@ -120,7 +126,15 @@ impl Config {
     pub fn get(&self, key: &str) -> Option<toml::Value> {
         let mut value = toml::Value::try_from(self).expect("a config is representable in TOML");
         for part in key.split('.') {
-            value = value.as_table_mut()?.remove(part)?;
+            value = match value {
+                toml::Value::Table(mut table) => table.remove(part)?,
+                // A list's items by index: `tunnel.listen.0`.
+                toml::Value::Array(mut items) => {
+                    let i: usize = part.parse().ok()?;
+                    (i < items.len()).then(|| items.swap_remove(i))?
+                }
+                _ => return None,
+            };
         }
         Some(value)
     }
@@ -149,6 +163,10 @@ impl Validate for Config {
         if let Some(r) = &self.randomisation {
             r.validate("randomisation")?;
         }
+        if let Some(c) = &self.ceiling {
+            c.validate("ceiling")?;
+        }
+        self.check_ceiling()?;
         if self.training.max_policy_lag > self.transport.reject_older_than_versions {
             return Err(InvalidValue::new(
                 "training.max_policy_lag",

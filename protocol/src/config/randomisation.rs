@@ -68,6 +68,12 @@ pub struct RandomisationConfig {
     /// The collar must leave at least this gap on each side of the widest
     /// drawn cuboid (m): the design clearance.
     pub min_collar_clearance_m: f64,
+    /// A drawn start the arm cannot serve (out of its reach, or a joint past
+    /// its limit: the actor checks the ranges' corners, which does not prove
+    /// every inside point) is drawn again from the same episode seed's
+    /// stream, counted, at most this many times; then that episode is the
+    /// fixed scene (counted and logged). Never a crash.
+    pub max_redraws: u32,
 }
 
 /// A checked `[lo, hi]` range inside `[min, max]`.
@@ -99,6 +105,13 @@ impl Validate for RandomisationConfig {
         range(p, "path_curvature_per_m", self.path_curvature_per_m, 1e-3, 100.0)?;
         super::validate::in_range(p, "path_travel_m", self.path_travel_m, 0.01, 2.0)?;
         super::validate::in_range(p, "min_collar_clearance_m", self.min_collar_clearance_m, 0.0, 0.1)?;
+        if self.max_redraws > 1000 {
+            return Err(InvalidValue::new(
+                join(p, "max_redraws"),
+                self.max_redraws,
+                "must be at most 1000 (draws the arm cannot serve should be rare: narrow the ranges instead)",
+            ));
+        }
         // A cuboid longer than it is wide stands on its end and lies in the collar.
         if self.cuboid_length_m[0] < 2.0 * self.cuboid_side_m[1] {
             return Err(InvalidValue::new(

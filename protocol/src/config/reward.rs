@@ -41,12 +41,15 @@ pub struct RewardConfig {
     /// ... without a break for this long, while on the end effector, off the
     /// desk and horizontal (s).
     pub stable_hold_s: f64,
-    /// Not in Table 1: potential-based shaping (Ng, Harada & Russell, 1999).
-    /// Every step adds Φ(s′) − Φ(s), with Φ = −this · (the cuboid's tilt
-    /// from horizontal / 90°): turning the cuboid toward horizontal pays,
-    /// turning it past or back costs, and an episode's shaping sums to
-    /// Φ(last) − Φ(first), whatever happened in between. Reward units; 0 is
-    /// Table 1 alone.
+    /// Not in Table 1: shaping by a potential difference. Every step adds the
+    /// undiscounted Φ(s′) − Φ(s), with Φ = −this · (the cuboid's tilt from
+    /// horizontal / 90°): turning the cuboid toward horizontal pays, turning
+    /// it past or back costs, and an episode's undiscounted shaping sums to
+    /// Φ(last) − Φ(first). Under the discounted objective (`ppo.discount` γ)
+    /// that is Ng, Harada & Russell's (1999) γΦ(s′) − Φ(s) plus
+    /// (1 − γ)·Φ(s′) ≤ 0 per step, a dense tilt penalty, so it is not
+    /// policy-invariant (see `grasp_actor::env::horizontal_potential`).
+    /// Reward units; 0 is Table 1 alone.
     pub horizontal_potential: f64,
     /// Not Table 1 when true: the on-end-effector terms ((z − z0) ·
     /// `height_gain_per_m` + `on_end_effector_bonus`) are paid while the cuboid

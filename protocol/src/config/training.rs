@@ -39,8 +39,16 @@ pub struct TrainingConfig {
     /// from `grasp_actor::eval::episode_seed(eval_seed, i)`, so evaluations
     /// of different versions see the same start states.
     pub eval_seed: u64,
-    /// Training stops once an evaluation's success rate reaches this (> 1 = never).
+    /// Training stops once an evaluation's success rate reaches this (> 1 =
+    /// never), judged by `target_confidence_z`.
     pub target_success_rate: f64,
+    /// How surely a stopping evaluation must clear `target_success_rate`:
+    /// the lower end of Wilson's score interval for its success rate at this
+    /// many standard errors must reach the target (1.96: 95 % two-sided). 0
+    /// is the point estimate itself (successes / episodes). An evaluation of
+    /// 200 episodes that reads 0.95 holds a policy whose rate may well be
+    /// 0.92: with z > 0 a lucky evaluation stops the run less often.
+    pub target_confidence_z: f64,
     /// Seed of the actors' sampling noise and training episodes; actor `i`
     /// draws from its own stream of it (`actor run --seed` overrides it).
     pub actor_seed: u64,
@@ -50,6 +58,12 @@ pub struct TrainingConfig {
     pub collect_retry_s: f64,
     /// An actor exits when no learner has been connected for this long (s).
     pub learner_gone_timeout_s: f64,
+    /// An actor that finds the run's end mark (the learner's stop, left for
+    /// late joiners) and no learner waits this long for one before it exits
+    /// as `run_ended` (s): a learner resuming the run clears the mark when
+    /// it connects, which may be a little after the actor started. At most
+    /// `learner_gone_timeout_s`.
+    pub run_ended_grace_s: f64,
     /// At the end of a run the learner waits this long for an actor's
     /// animation of one final-evaluation episode (`plots/final.gif`); without
     /// one the run still ends normally, with a warning (s).
@@ -64,8 +78,10 @@ impl Validate for TrainingConfig {
         int_in_range(p, "eval_part_episodes", self.eval_part_episodes, 1, 1_000_000)?;
         int_in_range(p, "final_eval_episodes", self.final_eval_episodes, 1, 1_000_000)?;
         in_range(p, "target_success_rate", self.target_success_rate, 0.0, 2.0)?;
+        in_range(p, "target_confidence_z", self.target_confidence_z, 0.0, 5.0)?;
         in_range(p, "collect_retry_s", self.collect_retry_s, 0.1, 3600.0)?;
         in_range(p, "learner_gone_timeout_s", self.learner_gone_timeout_s, 0.1, 86_400.0)?;
+        in_range(p, "run_ended_grace_s", self.run_ended_grace_s, 0.0, self.learner_gone_timeout_s)?;
         in_range(p, "render_timeout_s", self.render_timeout_s, 0.1, 3600.0)?;
         Ok(())
     }

@@ -19,9 +19,10 @@ pub struct TunnelConfig {
     /// given neither `--listen` nor `--connect`: loopback in the presets, so
     /// nothing is reachable from another machine unless asked for.
     pub listen: Vec<String>,
-    /// How often the tunnel looks for new services and moves samples and
-    /// events across (ms); every message waits up to this long at each
-    /// tunnel it crosses.
+    /// How often the tunnel does its housekeeping (ms): looks for new
+    /// services, checks its link, and moves across anything no wake-up
+    /// announced. Samples and events do not wait for it: a local send's
+    /// notification or an arrival from zenoh wakes the tunnel at once.
     pub poll_period_ms: u64,
     /// An actor the learner hears of only through a tunnel (not in this
     /// host's iceoryx2 node list) counts as alive for this long after its
@@ -37,7 +38,7 @@ impl Validate for TunnelConfig {
         for endpoint in &self.listen {
             check_endpoint(endpoint).map_err(|message| InvalidValue::new(join(p, "listen"), endpoint, message))?;
         }
-        int_in_range(p, "poll_period_ms", self.poll_period_ms, 1, 10_000)?;
+        int_in_range(p, "poll_period_ms", self.poll_period_ms, 1, 600_000)?;
         in_range(p, "remote_actor_timeout_s", self.remote_actor_timeout_s, 0.1, 3600.0)?;
         Ok(())
     }
