@@ -50,6 +50,34 @@ pub const SCALING: [(&str, u64, u64, usize); 6] = [
     ("ppo_update_ms_16384_samples_1_threads", 16384, 1, 5),
     ("ppo_update_ms_16384_samples_2_threads", 16384, 2, 5),
 ];
+/// How long the benchmark runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BenchLength {
+    /// The counts above: the numbers to quote.
+    Full,
+    /// One warm-up and one timed iteration per line (`--short`, the test
+    /// command's): that every line runs, not a number to quote.
+    Short,
+}
+
+impl BenchLength {
+    /// Iterations run before timing starts.
+    fn warmup(self) -> usize {
+        match self {
+            Self::Full => WARMUP_ITERATIONS,
+            Self::Short => 1,
+        }
+    }
+
+    /// Timed iterations of a line whose full count is `full`.
+    fn timed(self, full: usize) -> usize {
+        match self {
+            Self::Full => full,
+            Self::Short => 1,
+        }
+    }
+}
+
 /// Environments of the point source.
 const ENVS: usize = 8;
 
@@ -87,20 +115,20 @@ pub struct UpdateTiming {
     pub thread_cpu_s: f64,
 }
 
-/// Times `iterations` `train_on` calls under `config` (after a warm-up).
-pub fn median_update_s(config: &Config, iterations: usize) -> Result<UpdateTiming, IterationError> {
+/// Times `iterations` `train_on` calls under `config` (after `warmup` untimed ones).
+pub fn median_update_s(config: &Config, warmup: usize, iterations: usize) -> Result<UpdateTiming, IterationError> {
     set_torch_threads(config);
     let mut learner = Learner::new(config);
     let mut source = PointReachSource::new(ENVS, config.observation.preset.dim(), config.ppo.seed);
     let samples = config.ppo.samples_per_iteration as usize;
     let mut wall = Vec::with_capacity(iterations);
     let mut cpu = Vec::with_capacity(iterations);
-    for i in 0..WARMUP_ITERATIONS + iterations {
+    for i in 0..warmup + iterations {
         source.publish_policy(&learner.snapshot())?;
         let batch = source.collect(samples)?;
         let (start, start_cpu) = (Instant::now(), thread_cpu_s());
         learner.train_on(&batch, &mut || {})?;
-        if i >= WARMUP_ITERATIONS {
+        if i >= warmup {
             wall.push(start.elapsed().as_secs_f64());
             cpu.push(thread_cpu_s() - start_cpu);
         }
@@ -127,13 +155,13 @@ pub fn large_config(config: &Config) -> Config {
 /// The scaling lines of [`SCALING`], each the median update time (ms) of
 /// `config` with that many samples and threads; the thread CPU time goes to
 /// the log (with 2 threads it covers only the calling one).
-pub fn scaling(config: &Config) -> Result<Vec<BenchLine>, IterationError> {
+pub fn scaling(config: &Config, length: BenchLength) -> Result<Vec<BenchLine>, IterationError> {
     let mut lines = Vec::with_capacity(SCALING.len());
     for (name, samples, threads, iterations) in SCALING {
         let mut c = config.clone();
         c.ppo.samples_per_iteration = samples;
         c.ppo.torch_threads = threads;
-        let t = median_update_s(&c, iterations)?;
+        let t = median_update_s(&c, length.warmup(), length.timed(iterations))?;
         tracing::info!(name, wall_ms = t.wall_s * 1e3, thread_cpu_ms = t.thread_cpu_s * 1e3, "update scaling");
         lines.push(BenchLine { name, value: t.wall_s * 1e3, unit: "ms" });
     }
@@ -141,10 +169,10 @@ pub fn scaling(config: &Config) -> Result<Vec<BenchLine>, IterationError> {
 }
 
 /// Both lines.
-pub fn run(config: &Config) -> Result<Vec<BenchLine>, IterationError> {
-    let report = median_update_s(config, REPORT_ITERATIONS)?;
+pub fn run(config: &Config, length: BenchLength) -> Result<Vec<BenchLine>, IterationError> {
+    let report = median_update_s(config, length.warmup(), length.timed(REPORT_ITERATIONS))?;
     tracing::info!(wall_ms = report.wall_s * 1e3, thread_cpu_ms = report.thread_cpu_s * 1e3, "report workload");
-    let large = median_update_s(&large_config(config), LARGE_ITERATIONS)?;
+    let large = median_update_s(&large_config(config), length.warmup(), length.timed(LARGE_ITERATIONS))?;
     tracing::info!(wall_ms = large.wall_s * 1e3, thread_cpu_ms = large.thread_cpu_s * 1e3, "large workload");
     Ok(vec![
         BenchLine { name: "ppo_iteration_ms", value: report.wall_s * 1e3, unit: "ms" },

@@ -20,100 +20,16 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use grasp_protocol::config::{Config, Overrides};
-use grasp_protocol::evaluation::{EvaluationRequest, EvaluationTotals};
-use grasp_protocol::seeds::SeedSet;
+use grasp_protocol::config::Config;
+use grasp_protocol::evaluation::{EvaluationRequest, EvaluationTotals, StoppingRule};
 use grasp_protocol::transport::{ConnectError, RunId};
 
-use crate::ipc::{IpcSource, IpcStats};
+use crate::ipc::IpcSource;
 use crate::metrics::IterationMetrics;
-use crate::plots::FinalEvaluation;
+use crate::records::{EvaluationRecord, FinalEvaluation, RunSeeds, StopReason, Summary};
 use crate::rollout::{EvaluationStop, RolloutSource};
 use crate::run::{train_until, TrainError};
 use crate::run_dir::{RunDir, RunRecord};
-
-/// Why the run stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StopReason {
-    /// An evaluation reached `training.target_success_rate`.
-    TargetReached,
-    /// `ppo.total_iterations` were done.
-    MaxIterations,
-    /// SIGINT or SIGTERM.
-    Interrupted,
-}
-
-/// Which episodes a run's decisions and results came from.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct RunSeeds {
-    /// The actors train on `SeedSet::training(training_base_seed, actor id)`
-    /// (the learner's `training.actor_seed`; `deploy/run_local.sh --seed`
-    /// gives the actors the same).
-    pub training_base_seed: u64,
-    /// Every evaluation during training (the stopping rule's).
-    pub evaluations: EvaluationRequest,
-    /// The final evaluation: disjoint from both of the above.
-    pub final_eval: EvaluationRequest,
-}
-
-impl RunSeeds {
-    /// The seeds `config` gives a run.
-    pub fn of(config: &Config) -> Self {
-        let t = &config.training;
-        Self {
-            training_base_seed: t.actor_seed,
-            evaluations: EvaluationRequest::first(SeedSet::evaluation(t.eval_seed), t.eval_episodes),
-            final_eval: EvaluationRequest::first(SeedSet::final_evaluation(t.eval_seed), t.final_eval_episodes),
-        }
-    }
-}
-
-/// `DIR/summary.json`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Summary {
-    /// The config file the run used.
-    pub config: String,
-    /// The command-line overrides applied to it.
-    pub overrides: Overrides,
-    /// Distinct actors that delivered batches.
-    pub actors: usize,
-    /// Iterations done (including those before a resume).
-    pub iterations: u64,
-    /// Environment steps trained on.
-    pub env_steps: u64,
-    /// Wall-clock time of this process's run, final evaluation included (s).
-    pub wall_s: f64,
-    /// Wall-clock time until an evaluation first reached the target (s); null if never.
-    pub time_to_target_s: Option<f64>,
-    /// Why the run stopped.
-    pub stop_reason: StopReason,
-    /// Which seeds trained, stopped and judged the run.
-    pub seeds: RunSeeds,
-    /// The final weights' evaluation with the deterministic policy on the
-    /// held-out seeds of `seeds.final_eval`; null when interrupted.
-    pub final_eval: Option<EvaluationTotals>,
-    /// What the transport counted: batches used and dropped, retries, shares
-    /// of dead actors handed on (this process's run only, not before a resume).
-    pub transport: IpcStats,
-}
-
-/// One evaluation during training (`DIR/evaluations.jsonl`).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct EvaluationRecord {
-    /// The iteration after which it ran.
-    pub iteration: u64,
-    /// Environment steps trained on by then.
-    pub env_steps: u64,
-    /// Wall-clock time since the run started (s).
-    pub wall_s: f64,
-    /// The weights version evaluated.
-    pub policy_version: u64,
-    /// Which episodes.
-    pub request: EvaluationRequest,
-    /// What they gave.
-    pub result: EvaluationTotals,
-}
 
 /// What the progress callback sees after every iteration.
 #[derive(Debug, Clone, Copy)]
@@ -189,8 +105,9 @@ pub fn train_distributed(
     let mut time_to_target_s = None;
     // Whether an evaluation during training ran every episode it asked for.
     let is_whole = |e: &EvaluationTotals| e.episodes == seeds.evaluations.episodes;
+    let rule = StoppingRule::of(&training);
     let stop_during_training = if training.eval_stop_once_target_unreachable {
-        EvaluationStop::OnceUnreachable { target_success_rate: training.target_success_rate }
+        EvaluationStop::OnceUnreachable { rule }
     } else {
         EvaluationStop::Never
     };
@@ -235,11 +152,13 @@ pub fn train_distributed(
         });
         // Only a whole evaluation can reach the target (one that ended early
         // could not have).
-        if evaluation.is_some_and(|e| is_whole(&e) && e.success_rate() >= training.target_success_rate) {
+        if evaluation.is_some_and(|e| is_whole(&e) && rule.is_met(&e)) {
             time_to_target_s = Some(start.elapsed().as_secs_f64());
             tracing::info!(
                 iteration = m.iteration,
                 success_rate = evaluation.map(|e| e.success_rate()),
+                lower_bound = evaluation.map(|e| e.success_rate_lower_bound(rule.confidence_z)),
+                confidence_z = rule.confidence_z,
                 "target reached"
             );
             return Ok(ControlFlow::Break(()));

@@ -10,7 +10,9 @@
 //!   reward scaling;
 //! - [`ppo`]: [`ppo::gae`], [`ppo::loss`], [`ppo::adam`], [`ppo::update`];
 //! - [`ipc`]: the actors' source over iceoryx2; [`distributed`]: a whole
-//!   distributed run with evaluations and `summary.json`;
+//!   distributed run with evaluations and `summary.json`; [`records`]: what
+//!   a run records (`summary.json`, `evaluations.jsonl`), a leaf every other
+//!   module may read;
 //! - [`trainer`]: one iteration; [`run`]: a whole run with its artefacts
 //!   ([`metrics`], [`checkpoint`], [`plots`], [`tensorboard`]) in a [`run_dir`]; [`verify`]: a run directory's
 //!   consistency after crashes; [`bench`](mod@bench): speed.
@@ -19,6 +21,7 @@
 pub mod bench;
 pub mod checkpoint;
 pub mod distributed;
+pub mod host_split;
 pub mod init;
 pub mod ipc;
 pub mod metrics;
@@ -26,6 +29,7 @@ pub mod model;
 pub mod normalise;
 pub mod plots;
 pub mod ppo;
+pub mod records;
 pub mod rollout;
 pub mod run;
 pub mod run_dir;

@@ -5,7 +5,8 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
-use grasp_learner::distributed::{train_distributed, StopReason};
+use grasp_learner::distributed::train_distributed;
+use grasp_learner::records::{RunDirPaths, StopReason};
 use grasp_learner::run_dir::{run_config, RunDir, RunRecord};
 use grasp_learner::{bench, run, toy::PointReachSource};
 use grasp_protocol::config::{Config, Overrides};
@@ -116,6 +117,10 @@ enum Command {
     /// that load and agree with the metrics) and prints `key value` lines,
     /// with the run's stop reason, final success rate and resumes. The
     /// overrides the run was trained with come from DIR/run.json.
+    /// With --local-host NAME, also the batches split between the
+    /// learner's host NAME and the others (actors across `grasp-tunnel`):
+    /// `local_batches`, `remote_batches`, their latency p50 and policy lag,
+    /// `remote_hosts`, `remote_actor_ids`, `actor_hosts`, `remote_batches_per_s`.
     /// Exit status: 0 consistent, 1 not (the message says where), 2 bad input.
     VerifyRun {
         /// The config file the run was trained with.
@@ -124,6 +129,51 @@ enum Command {
         /// The run directory.
         #[arg(long)]
         run_dir: PathBuf,
+        /// The host name the learner's own actors' batches carry.
+        #[arg(long, value_name = "NAME")]
+        local_host: Option<String>,
+    },
+    /// The run's files in /dev/shm and under /tmp/iceoryx2, by the
+    /// protocol's own naming rule: prints `shared_memory N` and
+    /// `iceoryx2 N`; with `--remove` (once every process of the run ended)
+    /// removes them and prints `left N`, those that could not be removed.
+    RunFiles {
+        /// The run's config file (its transport.iceoryx2_prefix).
+        #[arg(long)]
+        config: PathBuf,
+        /// The run id.
+        #[arg(long)]
+        run_id: String,
+        /// Remove them.
+        #[arg(long)]
+        remove: bool,
+    },
+    /// A live (or ended) run's progress, for scripts that act at an
+    /// iteration: prints `iterations N` (complete lines of metrics.jsonl),
+    /// `checkpoints N` (complete checkpoints on disk), `newest_checkpoint N`
+    /// (0 if none) and `finished true|false` (summary.json written).
+    RunProgress {
+        /// The run directory.
+        #[arg(long)]
+        run_dir: PathBuf,
+    },
+    /// A live (or ended) run's batches per host over iterations (SINCE,
+    /// UNTIL], for scripts that wait on a host: prints `last N` (the newest
+    /// iteration recorded), `alone N` (the window's iterations trained on
+    /// the local host's batches only) and one `HOST N` line per host.
+    BatchesByHost {
+        /// The run directory.
+        #[arg(long)]
+        run_dir: PathBuf,
+        /// The learner's own host (what its actors' batches name).
+        #[arg(long, value_name = "NAME")]
+        local_host: String,
+        /// Count iterations after this one.
+        #[arg(long, default_value_t = 0)]
+        since: u64,
+        /// Up to and including this iteration (default: the newest).
+        #[arg(long)]
+        until: Option<u64>,
     },
     /// Config files, read for scripts.
     Config {
@@ -161,6 +211,10 @@ enum Command {
         /// (`ppo_update_ms_<N>_samples_<T>_threads`, grasp_learner::bench::SCALING).
         #[arg(long)]
         scaling: bool,
+        /// One warm-up and one timed iteration per line: that every line
+        /// runs (the test command), not a number to quote.
+        #[arg(long)]
+        short: bool,
     },
 }
 
@@ -251,7 +305,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             tracing::info!(iterations = summary.learner.iteration, run_dir = %run_dir.display(), "done");
             Ok(())
         }
-        Command::VerifyRun { config: config_path, run_dir } => {
+        Command::VerifyRun { config: config_path, run_dir, local_host } => {
             let dir = RunDir::new(&run_dir);
             let (config, _) =
                 run_config(&Config::load(&config_path)?, &config_path, &dir, true, &Overrides::default())?;
@@ -260,6 +314,44 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let value = serde_json::to_value(&check)?;
             for (key, v) in value.as_object().expect("a struct serialises to an object") {
                 println!("{key} {v}");
+            }
+            if let Some(host) = local_host {
+                let history = grasp_learner::metrics::read_all(&dir.metrics())?;
+                let split = grasp_learner::host_split::host_split(&dir.batches(), &history, &host)?;
+                for (key, v) in serde_json::to_value(&split)?.as_object().expect("a struct serialises to an object") {
+                    println!("{key} {v}");
+                }
+            }
+            Ok(())
+        }
+        Command::RunFiles { config, run_id, remove } => {
+            let config = Config::load(&config)?;
+            let run = RunId::new(&run_id)?;
+            let files = grasp_protocol::transport::namespace::RunFiles::of(&config.transport, &run);
+            println!("shared_memory {}", files.shared_memory.len());
+            println!("iceoryx2 {}", files.iceoryx2.len());
+            if remove {
+                println!("left {}", files.remove());
+            }
+            Ok(())
+        }
+        Command::RunProgress { run_dir } => {
+            let dir = RunDir::new(&run_dir);
+            let history = grasp_learner::metrics::read_all(&dir.metrics())?;
+            let checkpoints = grasp_learner::checkpoint::list(&dir.checkpoints());
+            println!("iterations {}", history.len());
+            println!("checkpoints {}", checkpoints.len());
+            println!("newest_checkpoint {}", checkpoints.last().map_or(0, |c| c.0));
+            println!("finished {}", dir.summary().exists());
+            Ok(())
+        }
+        Command::BatchesByHost { run_dir, local_host, since, until } => {
+            let dir = RunDir::new(&run_dir);
+            let b = grasp_learner::host_split::batches_since(&dir.batches(), &local_host, since, until)?;
+            println!("last {}", b.last);
+            println!("alone {}", b.alone);
+            for (host, n) in &b.per_host {
+                println!("{} {n}", if host.is_empty() { "unnamed" } else { host });
             }
             Ok(())
         }
@@ -290,9 +382,10 @@ fn execute(command: Command) -> anyhow::Result<()> {
             grasp_learner::plots::sweep::draw(&points, &output)?;
             Ok(())
         }
-        Command::Bench { config, scaling } => {
+        Command::Bench { config, scaling, short } => {
             let config = Config::load(&config)?;
-            let lines = if scaling { bench::scaling(&config)? } else { bench::run(&config)? };
+            let length = if short { bench::BenchLength::Short } else { bench::BenchLength::Full };
+            let lines = if scaling { bench::scaling(&config, length)? } else { bench::run(&config, length)? };
             for line in lines {
                 println!("{}", serde_json::to_string(&line)?);
             }
@@ -371,8 +464,18 @@ fn train_ipc(
         summary = %RunDir::new(run_dir).summary().display(),
         "done"
     );
-    if progress == Progress::Json {
-        println!("{}", serde_json::json!({ "event": "summary", "summary": s }));
+    match progress {
+        Progress::Json => println!("{}", serde_json::json!({ "event": "summary", "summary": s })),
+        Progress::Text => {
+            let dir = RunDir::new(run_dir);
+            let (plots, tensorboard, summary) = (dir.plots(), dir.tensorboard(), dir.summary());
+            let paths = RunDirPaths { plots: &plots, tensorboard: &tensorboard, summary: &summary };
+            let animation = dir.final_animation().exists();
+            let mut out = std::io::stdout().lock();
+            for line in s.closing_lines(run.as_str(), &paths, config.training.target_success_rate, animation) {
+                let _ = writeln!(out, "{line}");
+            }
+        }
     }
     if s.stop_reason == StopReason::Interrupted {
         return Err(Interrupted.into());

@@ -44,6 +44,11 @@ pub struct Charts {
     pub policy_lag_mean: f64,
     /// Largest such lag.
     pub policy_lag_max: u64,
+    /// Rewards the reward scaler clipped to ±`ppo.reward_normalisation.clip`
+    /// in this iteration's samples (0 when scaling is off). Absent in records
+    /// written before it was counted: read as 0.
+    #[serde(default)]
+    pub rewards_clipped: u64,
 }
 
 /// `losses/`: the update's diagnostics.
@@ -70,6 +75,15 @@ pub struct Losses {
     /// before it existed, which never skipped: read as 0.
     #[serde(default)]
     pub skipped_minibatches: u64,
+    /// V-trace only (`ppo.off_policy_correction = "vtrace"`, else null): the
+    /// mean |log π/μ| (nats) of the iteration's samples, the learner's
+    /// weights against the behaviour log-probability the actor stored: 0
+    /// on-policy, larger the older the samples.
+    #[serde(default)]
+    pub vtrace_log_ratio_abs_mean: Option<f64>,
+    /// V-trace only: the fraction of samples whose ratio ρ̄ = `ppo.vtrace_rho_clip` truncated.
+    #[serde(default)]
+    pub vtrace_rho_truncated_fraction: Option<f64>,
 }
 
 impl Losses {
@@ -85,6 +99,8 @@ impl Losses {
             grad_norm: u.grad_norm,
             minibatches: u.minibatches,
             skipped_minibatches: u.skipped_minibatches,
+            vtrace_log_ratio_abs_mean: None,
+            vtrace_rho_truncated_fraction: None,
         }
     }
 }

@@ -74,28 +74,42 @@ impl RewardScaler {
         }
     }
 
-    /// The scaled rewards of `fragment`, updating the running statistics.
-    pub fn scale_fragment(&mut self, fragment: &Fragment) -> Vec<f64> {
+    /// The scaled rewards of `fragment`, updating the running statistics,
+    /// and how many of them were clipped to ±`clip`.
+    pub fn scale_fragment(&mut self, fragment: &Fragment) -> ScaledRewards {
         if !self.enabled {
-            return fragment.rewards.iter().map(|&r| f64::from(r)).collect();
+            return ScaledRewards { rewards: fragment.rewards.iter().map(|&r| f64::from(r)).collect(), clipped: 0 };
         }
         let g = self.returns.entry(fragment.actor_id).or_insert(0.0);
         if !fragment.continues_previous {
             *g = 0.0;
         }
         let mut out = Vec::with_capacity(fragment.len());
+        let mut clipped = 0;
         for t in 0..fragment.len() {
             let r = f64::from(fragment.rewards[t]);
             *g = self.discount * *g + r;
             self.statistics.update_scalar(*g);
             let scaled = r / (self.statistics.var[0] + self.epsilon).sqrt();
+            if scaled.abs() > self.clip {
+                clipped += 1;
+            }
             out.push(scaled.clamp(-self.clip, self.clip));
             if fragment.terminated[t] || fragment.truncated[t] {
                 *g = 0.0;
             }
         }
-        out
+        ScaledRewards { rewards: out, clipped }
     }
+}
+
+/// A fragment's rewards as the update sees them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScaledRewards {
+    /// r_t / √(Var(G) + ε), clipped to ±clip (unchanged when scaling is off).
+    pub rewards: Vec<f64>,
+    /// How many were clipped (their scaled size was above `clip`).
+    pub clipped: u64,
 }
 
 #[cfg(test)]
@@ -136,7 +150,8 @@ mod tests {
     #[test]
     fn rewards_are_divided_by_the_running_std_of_the_discounted_return() {
         let mut scaler = scaler_with_discount_half();
-        let out = scaler.scale_fragment(&fragment(7, &[2.0, 4.0, 8.0], &[false, true, false]));
+        let scaled = scaler.scale_fragment(&fragment(7, &[2.0, 4.0, 8.0], &[false, true, false]));
+        let out = &scaled.rewards;
         let var = |g: &[f64]| {
             let m = g.iter().sum::<f64>() / g.len() as f64;
             g.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / g.len() as f64
@@ -146,8 +161,10 @@ mod tests {
             4.0 / (var(&[2.0, 5.0]) + 1e-8).sqrt(),
             8.0 / (var(&[2.0, 5.0, 8.0]) + 1e-8).sqrt(),
         ];
-        // The first step's variance is 0: 2 / sqrt(1e-8) is clipped to 100.
+        // The first step's variance is 0: 2 / sqrt(1e-8) is clipped to 100,
+        // and counted; the others are not clipped.
         assert_eq!(out[0], 100.0);
+        assert_eq!(scaled.clipped, 1);
         for t in 1..3 {
             assert!((out[t] - expected[t]).abs() < 1e-9, "t={t}: {} vs {}", out[t], expected[t]);
         }

@@ -11,7 +11,7 @@
 //! [`crate::toy`] source implements it for tests; the actors' IPC source
 //! ([`crate::ipc`]) too.
 
-use grasp_protocol::evaluation::{EvaluationRequest, EvaluationTotals};
+use grasp_protocol::evaluation::{EvaluationRequest, EvaluationTotals, StoppingRule};
 use grasp_protocol::policy::PolicySnapshot;
 use grasp_protocol::transport::EpisodeStats;
 
@@ -131,13 +131,13 @@ pub struct SourceError {
 pub enum EvaluationStop {
     /// Every episode runs (the final evaluation).
     Never,
-    /// The evaluation ends once its results so far cannot reach this success
-    /// rate even if every remaining episode succeeds
-    /// ([`EvaluationTotals::can_still_reach`]): "target reached or not" comes
+    /// The evaluation ends once its results so far cannot meet the run's
+    /// stopping rule even if every remaining episode succeeds
+    /// ([`EvaluationTotals::can_still_clear`]): "target reached or not" comes
     /// out as it would with every episode run.
     OnceUnreachable {
-        /// `training.target_success_rate`.
-        target_success_rate: f64,
+        /// `training.target_success_rate` and `training.target_confidence_z`.
+        rule: StoppingRule,
     },
 }
 
@@ -146,7 +146,7 @@ impl EvaluationStop {
     pub fn decided(&self, so_far: &EvaluationTotals, episodes: u64) -> bool {
         match *self {
             Self::Never => false,
-            Self::OnceUnreachable { target_success_rate } => !so_far.can_still_reach(target_success_rate, episodes),
+            Self::OnceUnreachable { rule } => !so_far.can_still_clear(&rule, episodes),
         }
     }
 }

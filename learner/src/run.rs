@@ -20,7 +20,7 @@ use crate::checkpoint::{self, CheckpointLoadError, CheckpointSaveError};
 use crate::metrics::{self, IterationMetrics, MetricsError};
 use crate::plots::{self, PlotError};
 use crate::rollout::{RolloutSource, SourceError};
-use crate::run_dir::{Resume, RunDir, RunRecord};
+use crate::run_dir::{Resume, RunDir, RunRecord, RunRecordFile};
 use crate::tensorboard::{self, TensorBoard, TensorBoardError};
 use crate::trainer::{set_torch_threads, IterationError, Learner};
 

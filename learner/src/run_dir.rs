@@ -1,4 +1,6 @@
-//! The files of a run directory, named in one place.
+//! The run directory's record, `run.json` ([`RunRecord`]), and the config
+//! a run uses. The directory's file names are `grasp_protocol::run_dir`'s
+//! (one owner for the learner, the tests and the scripts):
 //!
 //! | file | written by | holds |
 //! |---|---|---|
@@ -6,7 +8,7 @@
 //! | `metrics.jsonl` | [`crate::run`] | one [`crate::metrics::IterationMetrics`] per iteration |
 //! | `batches.jsonl` | [`crate::run`] | the batches each iteration trained on |
 //! | `evaluations.jsonl` | [`crate::distributed`] | one evaluation record per evaluation during training |
-//! | `summary.json` | [`crate::distributed`] | the run's result ([`crate::distributed::Summary`]) |
+//! | `summary.json` | [`crate::distributed`] | the run's result ([`crate::records::Summary`]) |
 //! | `checkpoints/` | [`crate::checkpoint`] | the last checkpoints and the best |
 //! | `plots/` | [`crate::plots`] | PNG plots: `success_rate.png`, `return.png`, `losses.png`, `throughput.png` |
 //! | `tensorboard/` | [`crate::tensorboard`] | TensorBoard event files, one per process that trained |
@@ -16,77 +18,19 @@ use std::path::{Path, PathBuf};
 use grasp_protocol::config::{Config, OverrideError, Overrides};
 use serde::{Deserialize, Serialize};
 
-/// A run directory.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct RunDir {
-    root: PathBuf,
+pub use grasp_protocol::run_dir::RunDir;
+
+/// Reading and writing a run directory's `run.json` ([`RunRecord`]).
+pub trait RunRecordFile {
+    /// The run's record, or `None` if the run predates it or never started.
+    fn read_record(&self) -> Result<Option<RunRecord>, RunRecordError>;
+    /// Writes the run's record (atomically).
+    fn write_record(&self, record: &RunRecord) -> Result<(), RunRecordError>;
 }
 
-impl RunDir {
-    /// The run directory at `root` (nothing is created).
-    pub fn new(root: &Path) -> Self {
-        Self { root: root.to_owned() }
-    }
-
-    /// The directory itself.
-    pub fn root(&self) -> &Path {
-        &self.root
-    }
-
-    /// `run.json`: [`RunRecord`].
-    pub fn record(&self) -> PathBuf {
-        self.root.join("run.json")
-    }
-
-    /// `metrics.jsonl`.
-    pub fn metrics(&self) -> PathBuf {
-        self.root.join("metrics.jsonl")
-    }
-
-    /// `checkpoints/`.
-    pub fn checkpoints(&self) -> PathBuf {
-        self.root.join("checkpoints")
-    }
-
-    /// `plots/`.
-    pub fn plots(&self) -> PathBuf {
-        self.root.join("plots")
-    }
-
-    /// `plots/final.gif`: one final-evaluation episode of the final weights,
-    /// drawn by an actor (written by [`crate::distributed`] when the run ends).
-    pub fn final_animation(&self) -> PathBuf {
-        self.plots().join("final.gif")
-    }
-
-    /// `tensorboard/`: the event files ([`crate::tensorboard`]).
-    pub fn tensorboard(&self) -> PathBuf {
-        self.root.join("tensorboard")
-    }
-
-    /// `batches.jsonl`: which batches each iteration trained on
-    /// ([`crate::metrics::BatchesRecord`]), for sources that receive batches.
-    pub fn batches(&self) -> PathBuf {
-        self.root.join("batches.jsonl")
-    }
-
-    /// `evaluations.jsonl` (written by [`crate::distributed`]).
-    pub fn evaluations(&self) -> PathBuf {
-        self.root.join("evaluations.jsonl")
-    }
-
-    /// `summary.json` (written by [`crate::distributed`] when the run ends).
-    pub fn summary(&self) -> PathBuf {
-        self.root.join("summary.json")
-    }
-
-    /// True if `checkpoints/` holds anything (a run to resume).
-    pub fn holds_checkpoints(&self) -> bool {
-        self.checkpoints().read_dir().is_ok_and(|mut d| d.next().is_some())
-    }
-
+impl RunRecordFile for RunDir {
     /// The run's record, or `None` if the run predates it or never started.
-    pub fn read_record(&self) -> Result<Option<RunRecord>, RunRecordError> {
+    fn read_record(&self) -> Result<Option<RunRecord>, RunRecordError> {
         let path = self.record();
         let text = match std::fs::read_to_string(&path) {
             Ok(t) => t,
@@ -97,7 +41,7 @@ impl RunDir {
     }
 
     /// Writes the run's record (atomically).
-    pub fn write_record(&self, record: &RunRecord) -> Result<(), RunRecordError> {
+    fn write_record(&self, record: &RunRecord) -> Result<(), RunRecordError> {
         let path = self.record();
         let text = serde_json::to_string_pretty(record).expect("a run record serialises") + "\n";
         grasp_protocol::policy::file::write_atomically(&path, text.as_bytes())

@@ -55,12 +55,39 @@ pub struct Targets {
     pub advantages: Vec<f64>,
     /// Value targets `[n]`: GAE's returns Â + V_old, or V-trace's v_t.
     pub returns: Vec<f64>,
-    /// V_old(s_t) `[n]`.
+    /// V(s_t) `[n]` under the current weights, before the update.
     pub old_values: Vec<f64>,
     /// Mean of (current version − sample's version).
     pub policy_lag_mean: f64,
     /// Largest such lag.
     pub policy_lag_max: u64,
+    /// Scaled rewards clipped to ±`ppo.reward_normalisation.clip`.
+    pub rewards_clipped: u64,
+    /// The importance ratios V-trace weighed the samples by (`None` without V-trace).
+    pub vtrace: Option<VtraceStats>,
+}
+
+/// V-trace's importance ratios π/μ over a batch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VtraceStats {
+    /// The mean of |log π/μ| (nats): 0 on-policy (up to rounding between
+    /// the actors' forward pass and libtorch's), larger the older the
+    /// samples. (The mean ratio itself tells nothing: its expectation
+    /// under μ is 1.)
+    pub log_ratio_abs_mean: f64,
+    /// The fraction of ratios above ρ̄, which truncation cut to ρ̄.
+    pub rho_truncated_fraction: f64,
+}
+
+impl VtraceStats {
+    /// Of `ratios` (not empty), truncated at `rho_clip`.
+    fn of(ratios: &[f64], rho_clip: f64) -> Self {
+        let n = ratios.len() as f64;
+        Self {
+            log_ratio_abs_mean: ratios.iter().map(|r| r.ln().abs()).sum::<f64>() / n,
+            rho_truncated_fraction: ratios.iter().filter(|&&r| r > rho_clip).count() as f64 / n,
+        }
+    }
 }
 
 /// Everything the learner trains and keeps.
@@ -195,10 +222,15 @@ impl Learner {
         let ppo = self.config.ppo.clone();
         let n = batch.len();
 
-        // Flatten; normalise observations with the statistics the actors had
-        // (those shipped with the current version). The statistics are
-        // updated only after the update, so the stored log-probabilities and
-        // the learner's ratio see the same inputs.
+        // Flatten; normalise observations with the statistics shipped with the
+        // current weights version (they take in this batch only after the
+        // update). At lag 0 every sample was collected by that version, so
+        // these are exactly the inputs the actors' policy saw. A sample of an
+        // older version (`training.max_policy_lag` > 0) was normalised by that
+        // version's statistics when it acted: its stored log μ stays the
+        // behaviour policy's own, while π, V and V-trace's target policy below
+        // are the current network on the current statistics, so the ratio
+        // compares the two policies on the same raw observation.
         let mut raw = Vec::with_capacity(n * observation_dim);
         let mut boot_raw = Vec::new();
         for f in &batch.fragments {
@@ -240,10 +272,14 @@ impl Learner {
         let (mut offset, mut boot_offset) = (0usize, 0usize);
         let mut lag_sum = 0u64;
         let mut lag_max = 0u64;
+        let mut rewards_clipped = 0u64;
+        let mut ratios = Vec::new();
         for f in &batch.fragments {
             let t_len = f.len();
             let v: Vec<f64> = values[offset..offset + t_len].iter().map(|&x| f64::from(x)).collect();
-            let rewards = self.reward_scaler.scale_fragment(f);
+            let scaled = self.reward_scaler.scale_fragment(f);
+            rewards_clipped += scaled.clipped;
+            let rewards = scaled.rewards;
             let mut next_values = vec![0.0f64; t_len];
             let cut: Vec<bool> = (0..t_len).map(|t| !f.continues_after(t)).collect();
             // V(s') is the bootstrap's where the fragment gives one (the steps
@@ -290,6 +326,7 @@ impl Learner {
                     );
                     advantages.extend(out.advantages);
                     returns.extend(out.value_targets);
+                    ratios.extend(out.ratios);
                 }
             }
             old_values.extend(v);
@@ -303,6 +340,8 @@ impl Learner {
             old_values,
             policy_lag_mean: lag_sum as f64 / n as f64,
             policy_lag_max: lag_max,
+            rewards_clipped,
+            vtrace: (!ratios.is_empty()).then(|| VtraceStats::of(&ratios, ppo.vtrace_rho_clip)),
         })
     }
 
@@ -359,7 +398,13 @@ impl Learner {
             step_size,
             policy_lag_mean: targets.policy_lag_mean,
             policy_lag_max: targets.policy_lag_max,
+            rewards_clipped: targets.rewards_clipped,
         };
-        Ok((charts, Losses::new(&stats, ev)))
+        let losses = Losses {
+            vtrace_log_ratio_abs_mean: targets.vtrace.map(|v| v.log_ratio_abs_mean),
+            vtrace_rho_truncated_fraction: targets.vtrace.map(|v| v.rho_truncated_fraction),
+            ..Losses::new(&stats, ev)
+        };
+        Ok((charts, losses))
     }
 }

@@ -24,15 +24,24 @@ use std::path::{Path, PathBuf};
 use grasp_protocol::config::Config;
 
 use crate::checkpoint::{self, CheckpointLoadError};
-use crate::distributed::{StopReason, Summary};
 use crate::metrics::{self, BatchesRecord, IterationMetrics, MetricsError};
-use crate::run_dir::{RunDir, RunRecordError};
+use crate::records::{StopReason, Summary};
+use crate::run_dir::{RunDir, RunRecordError, RunRecordFile};
 
 /// What a consistent run directory holds.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RunCheck {
     /// Iterations in `metrics.jsonl` (1..=n).
     pub iterations: u64,
+    /// Env steps trained on, over all iterations (the last iteration's `env_steps`).
+    pub env_steps: u64,
+    /// The learner's time waiting for the iterations' samples (s, summed over iterations).
+    pub collect_s: f64,
+    /// The learner's time in PPO updates (s, summed over iterations).
+    pub update_s: f64,
+    /// The iterations' whole time (s, summed: collect, update and publish; the
+    /// periodic evaluations are not in it).
+    pub iteration_s: f64,
     /// Batches used over all iterations.
     pub batches: u64,
     /// Distinct actor ports (actor processes) whose batches were used.
@@ -55,6 +64,12 @@ pub struct RunCheck {
     pub resumes: u64,
     /// The most iterations one resume had to redo (what a crash cost).
     pub iterations_redone_max: u64,
+    /// Batches dropped as too old (`summary.json`'s transport), if it ended.
+    pub batches_stale: Option<u64>,
+    /// Shares of dead actors handed to live ones (`summary.json`), if it ended.
+    pub shares_reassigned: Option<u64>,
+    /// Collect requests sent again (`summary.json`), if it ended.
+    pub collect_retries: Option<u64>,
 }
 
 /// The run directory is inconsistent, or cannot be read.
@@ -127,8 +142,13 @@ pub fn verify_run(run_dir: &Path, config: &Config) -> Result<RunCheck, VerifyErr
             format!("the run ended at iteration {n} but the newest checkpoint is at {newest_checkpoint}"),
         ));
     }
+    let time_total = |part: fn(&IterationMetrics) -> f64| history.iter().map(part).sum::<f64>();
     Ok(RunCheck {
         iterations: n,
+        env_steps: history.last().map_or(0, |m| m.env_steps),
+        collect_s: time_total(|m| m.time.collect_s),
+        update_s: time_total(|m| m.time.update_s),
+        iteration_s: time_total(|m| m.time.iteration_s),
         batches,
         actor_ports,
         actor_ids,
@@ -140,6 +160,9 @@ pub fn verify_run(run_dir: &Path, config: &Config) -> Result<RunCheck, VerifyErr
         final_eval_success_rate: summary.as_ref().and_then(|s| s.final_eval).map(|e| e.success_rate()),
         resumes: record.as_ref().map_or(0, |r| r.resumes.len() as u64),
         iterations_redone_max: record.iter().flat_map(|r| &r.resumes).map(|r| r.iterations_redone).max().unwrap_or(0),
+        batches_stale: summary.as_ref().map(|s| s.transport.batches_stale),
+        shares_reassigned: summary.as_ref().map(|s| s.transport.shares_reassigned),
+        collect_retries: summary.as_ref().map(|s| s.transport.collect_retries),
     })
 }
 

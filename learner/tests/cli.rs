@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use common::{learner, run, short_config, train_demo};
+use grasp_learner::run_dir::RunDir;
 
 #[test]
 fn train_writes_artefacts_and_refuses_a_used_run_dir() {
@@ -27,7 +28,7 @@ fn train_writes_artefacts_and_refuses_a_used_run_dir() {
     args(&mut c);
     let out = run(&mut c);
     assert!(out.status.success());
-    let metrics = std::fs::read_to_string(run_dir.join("metrics.jsonl")).unwrap();
+    let metrics = std::fs::read_to_string(RunDir::new(&run_dir).metrics()).unwrap();
     assert_eq!(metrics.lines().count(), 4);
     assert!(run_dir.join("checkpoints/iteration-00000004.json").exists());
     assert!(run_dir.join("plots/return.png").exists());
@@ -96,15 +97,15 @@ fn resume_needs_no_repeated_flags_and_new_flags_replace_the_recorded_ones() {
     };
     assert!(train(&["--iterations", "2", "--seed", "5"]).status.success());
     let record = || -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(run_dir.join("run.json")).unwrap()).unwrap()
+        serde_json::from_str(&std::fs::read_to_string(RunDir::new(&run_dir).record()).unwrap()).unwrap()
     };
     assert_eq!(record()["overrides"], serde_json::json!({"total_iterations": 2, "seed": 5}));
     // No flags: the recorded seed and iterations apply (the run is already done).
     assert!(train(&["--resume"]).status.success(), "resume without the flags");
-    assert_eq!(std::fs::read_to_string(run_dir.join("metrics.jsonl")).unwrap().lines().count(), 2);
+    assert_eq!(std::fs::read_to_string(RunDir::new(&run_dir).metrics()).unwrap().lines().count(), 2);
     // A longer run: --iterations replaces the recorded 2, the seed stays.
     assert!(train(&["--resume", "--iterations", "3"]).status.success());
-    assert_eq!(std::fs::read_to_string(run_dir.join("metrics.jsonl")).unwrap().lines().count(), 3);
+    assert_eq!(std::fs::read_to_string(RunDir::new(&run_dir).metrics()).unwrap().lines().count(), 3);
     let r = record();
     assert_eq!(r["overrides"], serde_json::json!({"total_iterations": 3, "seed": 5}));
     assert_eq!(r["resumes"].as_array().unwrap().len(), 2);
@@ -123,6 +124,10 @@ fn config_get_prints_a_dotted_key_for_scripts_and_names_a_missing_one() {
     assert!(out.status.success());
     assert_eq!(String::from_utf8_lossy(&out.stdout), "grasp_\n", "strings print bare");
     assert_eq!(String::from_utf8_lossy(&get("ppo.run.checkpoint_every_iterations").stdout), "10\n");
+    // A list's item by its index (what two_hosts.sh reads the tunnel's port from).
+    let config = grasp_protocol::config::Config::load(&report).unwrap();
+    assert_eq!(String::from_utf8_lossy(&get("tunnel.listen.0").stdout), format!("{}\n", config.tunnel.listen[0]));
+    assert_eq!(get("tunnel.listen.99").status.code(), Some(2), "no such item");
     let out = get("ppo.no_such_key");
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no key `ppo.no_such_key`"));

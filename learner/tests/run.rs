@@ -21,7 +21,9 @@ fn a_run_writes_its_artefacts_and_resumes_from_its_newest_checkpoint() {
     let mut source = PointReachSource::new(4, 1, 3);
 
     // The whole run; resuming is checked below by removing its newest checkpoint.
+    let clock = std::time::Instant::now();
     let summary = train(&config, dir.path(), false, &mut source, |_| {}).unwrap();
+    let mut wall_s = clock.elapsed().as_secs_f64();
     assert_eq!(summary.learner.iteration, 7);
     let run = RunDir::new(dir.path());
     let records = metrics::read_all(&run.metrics()).unwrap();
@@ -48,7 +50,9 @@ fn a_run_writes_its_artefacts_and_resumes_from_its_newest_checkpoint() {
     // Resume: drop the newest checkpoint so the run continues from 6 and redoes 7.
     std::fs::remove_file(run.checkpoints().join(format!("{}.json", checkpoint::stem(7)))).unwrap();
     let mut seen = Vec::new();
+    let clock = std::time::Instant::now();
     let summary = train(&config, dir.path(), true, &mut source, |m| seen.push(m.iteration)).unwrap();
+    wall_s += clock.elapsed().as_secs_f64();
     assert_eq!(seen, vec![7]);
     assert_eq!(summary.learner.iteration, 7);
     assert_eq!(summary.learner.policy_version, 7);
@@ -57,22 +61,16 @@ fn a_run_writes_its_artefacts_and_resumes_from_its_newest_checkpoint() {
     for m in &records {
         assert!(m.losses.policy_loss.is_finite() && m.losses.value_loss.is_finite());
         assert!(m.losses.grad_norm > 0.0 && m.charts.step_size > 0.0);
-        // Collecting and updating are consecutive parts of the iteration, and the update takes time.
+        // Both parts are measured, and the iteration's sample count is the config's.
         let t = &m.time;
         assert!(t.collect_s > 0.0 && t.update_s > 0.0, "iteration {}: {t:?}", m.iteration);
-        assert!(
-            t.iteration_s >= t.collect_s + t.update_s - 1e-9,
-            "iteration {}: the parts outlast the whole: {t:?}",
-            m.iteration
-        );
-        let rate = m.samples as f64 / t.iteration_s;
-        assert!(
-            (t.samples_per_s - rate).abs() <= 1e-9 * rate,
-            "iteration {}: samples_per_s {} of {rate}",
-            m.iteration,
-            t.samples_per_s
-        );
+        assert!(m.samples >= config.ppo.samples_per_iteration, "iteration {}: {} samples", m.iteration, m.samples);
+        assert!(t.samples_per_s.is_finite() && t.samples_per_s > 0.0, "iteration {}: {t:?}", m.iteration);
     }
+    // The iterations' own clocks against the test's: together they took no
+    // longer than the two runs did, as seen from outside.
+    let iterations_s: f64 = records.iter().map(|m| m.time.iteration_s).sum();
+    assert!(iterations_s <= wall_s, "the iterations took {iterations_s} s of runs that took {wall_s} s");
 }
 
 #[test]

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use grasp_learner::distributed::EvaluationRecord;
+use grasp_learner::records::EvaluationRecord;
 use grasp_learner::run_dir::RunDir;
 use grasp_learner::tensorboard::{self, TensorBoard};
 use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest, EvaluationTotals};

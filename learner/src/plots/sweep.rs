@@ -15,7 +15,8 @@ use std::path::{Path, PathBuf};
 use grasp_protocol::sweep::{Spread, SweepPoint};
 use plotters::prelude::*;
 
-use super::{draw_legend, register, text, write_png, Area, DrawResult, PlotError, FONT_NAME};
+use super::axes::draw_legend;
+use super::canvas::{register, text, write_png, Area, DrawResult, PlotError, FONT_NAME};
 
 /// Size of `sweep.png` (pixels).
 const SWEEP_SIZE: (u32, u32) = (1000, 1150);

@@ -10,20 +10,35 @@ use super::adam::{clip_grad_norm, global_grad_norm, zero_grad, Adam};
 use super::loss::{clipped_surrogate_loss, value_loss};
 use crate::model::{gaussian_entropy, gaussian_log_prob, ActorCritic, Forward};
 
-/// One iteration's training data, flattened over fragments.
+/// One iteration's training data, flattened over fragments. What
+/// `advantages` and `returns` hold depends on `ppo.off_policy_correction`
+/// ([`crate::trainer::Learner::compute_targets`] fills them); with μ the
+/// weights that acted and V the learner's value network before this update:
+/// - `"none"`: GAE(γ, λ) ([`super::gae`]) on every sample as if on-policy:
+///   Â_t = Σ_k (γλ)^k δ_{t+k} up to the episode's or the fragment's end,
+///   and R_t = Â_t + V(s_t);
+/// - `"vtrace"`: V-trace ([`super::vtrace`]) with ρ_t = min(ρ̄, π/μ): the
+///   advantage ρ_t (r_t + γ v'_t − V(s_t)) and the value target v_t, π being
+///   the learner's current weights before this update; v_t is in general not
+///   the advantage plus V(s_t) (on-policy the two agree only at λ = 1).
 #[derive(Debug)]
 pub struct PpoBatch {
-    /// Normalised observations `[n, observation_dim]`.
+    /// Observations normalised with the learner's current statistics
+    /// `[n, observation_dim]` (at lag 0 the actors' inputs exactly).
     pub observations: Tensor,
     /// The sampled (unclipped) actions `[n, action_dim]`.
     pub actions: Tensor,
-    /// log π_old(a|s) as the actor computed it when it sampled `[n]`.
+    /// log μ(a|s), the behaviour log-probability the actor stored when it
+    /// sampled `[n]`: the ratio's denominator under either correction.
     pub old_log_probs: Tensor,
-    /// GAE advantages `[n]` (not yet normalised).
+    /// Policy-gradient advantages `[n]` (not yet normalised): GAE's Â_t, or
+    /// V-trace's ρ_t (r_t + γ v'_t − V(s_t)).
     pub advantages: Tensor,
-    /// Value targets R = Â + V_old `[n]`.
+    /// Value-network regression targets `[n]`: GAE's R_t = Â_t + V(s_t), or
+    /// V-trace's v_t.
     pub returns: Tensor,
-    /// V_old(s) at collection `[n]` (for value clipping).
+    /// V(s) `[n]` under the learner's weights before this update (the
+    /// weights that collected the batch at lag 0), for value clipping.
     pub old_values: Tensor,
 }
 

@@ -52,6 +52,9 @@ pub struct VtraceOutputs {
     pub advantages: Vec<f64>,
     /// v_t, the value network's regression target.
     pub value_targets: Vec<f64>,
+    /// π(a_t|x_t) / μ(a_t|x_t) before truncation: 1 on-policy; its spread is
+    /// what the correction corrects (`losses.vtrace_*` in the metrics).
+    pub ratios: Vec<f64>,
 }
 
 /// V-trace over one fragment, computed backwards in time; `gamma` is γ,
@@ -79,11 +82,13 @@ pub fn vtrace(
     );
     let mut advantages = vec![0.0; n];
     let mut value_targets = vec![0.0; n];
+    let mut ratios = vec![0.0; n];
     // v_{t+1} − V(x_{t+1}) of the step after t.
     let mut next_correction = 0.0;
     for t in (0..n).rev() {
         // The truncated importance ratios.
         let ratio = (log_probs.target[t] - log_probs.behaviour[t]).exp();
+        ratios[t] = ratio;
         let rho = ratio.min(clips.rho);
         let c = lambda * ratio.min(clips.c);
 
@@ -101,7 +106,7 @@ pub fn vtrace(
         advantages[t] = rho * (inputs.rewards[t] + gamma * next_target - inputs.values[t]);
         next_correction = correction;
     }
-    VtraceOutputs { advantages, value_targets }
+    VtraceOutputs { advantages, value_targets, ratios }
 }
 
 #[cfg(test)]

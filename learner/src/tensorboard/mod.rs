@@ -48,8 +48,8 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use grasp_protocol::evaluation::EvaluationTotals;
 use serde_json::Value;
 
-use crate::distributed::EvaluationRecord;
 use crate::metrics::IterationMetrics;
+use crate::records::EvaluationRecord;
 
 /// What every event file starts with (TensorFlow's current event format).
 pub const FILE_VERSION: &str = "brain.Event:2";
@@ -308,7 +308,10 @@ mod tests {
             assert!(tags.contains(&tag), "{tag} in {tags:?}");
         }
         assert!(!tags.contains(&"charts/success_rate"), "a null writes no point");
-        assert_eq!(tags.len(), 4 + 4 + 9 + 4);
+        // The header's 4, charts' 5 non-null (episodes, step size, lag mean
+        // and max, and rewards_clipped, 0 when absent), losses' 9, time's 4.
+        assert!(tags.contains(&"charts/rewards_clipped"), "{tags:?}");
+        assert_eq!(tags.len(), 4 + 5 + 9 + 4, "{tags:?}");
         assert!(scalars.contains(&("losses/value_loss".to_owned(), 2.5)));
     }
 }
