@@ -13,10 +13,12 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod ceiling;
 pub mod control;
 pub mod env;
 pub mod eval;
 pub mod policy;
+pub mod process_log;
 pub mod render;
 pub mod robot;
 pub mod run;

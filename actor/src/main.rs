@@ -4,6 +4,9 @@
 //!   [--render FILE.gif]` prints one JSON object: episodes, successes, success_rate, mean_return, mean_length, the
 //!   sums they come from and how the episodes ended (`grasp_protocol::evaluation::EvaluationTotals`);
 //!   `--render` draws the episodes, one after another, as an animated GIF (`grasp_actor::render`).
+//! - `actor ceiling --config FILE --out VERDICTS.jsonl [--try-policy FILE]... [--judge FILE] [--tries N]` searches
+//!   each draw of the final evaluation for a controller that picks it and prints the ceiling and its table by
+//!   slice of the drawn ranges (`grasp_actor::ceiling`).
 //! - `actor bench --config FILE [--seconds S] [--hold-state FILE.json]` prints the simulation's benchmark
 //!   lines; `--hold-state` also writes the state they are measured in (`grasp_actor::bench::HoldState`).
 //! - `actor run --config FILE --run-id ID --actor-id N [--seed S] [--log-format json]`
@@ -25,6 +28,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 
+use grasp_actor::ceiling::{search, slices, CeilingError, NamedPolicy};
 use grasp_actor::env::{EnvError, Environment};
 use grasp_actor::eval::{evaluate_observed, EpisodeObserver};
 use grasp_actor::policy::{LearnedPolicy, Policy, RandomPolicy, ScriptedPolicy, ZeroPolicy};
@@ -142,6 +146,53 @@ enum Command {
         #[arg(long)]
         host: Option<String>,
     },
+    /// The ceiling (`grasp_actor::ceiling`): for each draw of the final
+    /// evaluation (`training.final_eval_episodes` episodes of its held-out
+    /// seeds), whether anything picks it: the scripted controller, the
+    /// `--try-policy` policies, or one of `[ceiling]`'s searched schedules.
+    /// Writes one JSON line per draw to `--out`; prints the summary and the
+    /// table by slice of the drawn ranges (with the `--judge` policy's picks
+    /// beside the ceiling) as Markdown, or as JSON lines with `--json`.
+    Ceiling {
+        /// The config file (with `[randomisation]` and `[ceiling]`).
+        #[arg(long)]
+        config: PathBuf,
+        /// A weights file to try on every draw the scripted controller
+        /// fails, before the search (repeatable).
+        #[arg(long = "try-policy")]
+        try_policies: Vec<PathBuf>,
+        /// A weights file judged on every draw on its own: its picks go
+        /// beside the ceiling in the table.
+        #[arg(long)]
+        judge: Option<PathBuf>,
+        /// Only the first N draws of the final evaluation (default: all of them).
+        #[arg(long)]
+        episodes: Option<u64>,
+        /// Replaces `ceiling.tries_per_draw`.
+        #[arg(long)]
+        tries: Option<u32>,
+        /// Threads, each with its own environment.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Writes the per-draw verdicts here, one JSON line each.
+        #[arg(long)]
+        out: PathBuf,
+        /// Prints the summary and the slices as JSON lines instead of Markdown.
+        #[arg(long)]
+        json: bool,
+    },
+    /// What one actor process did, from its JSON log (and its report, if
+    /// it wrote one: a `kill -9`ed process does not), as `key value` lines
+    /// for scripts: json_lines, first_weights_after_ms (or none),
+    /// restarted_learner_seen, end (the report's, or none).
+    ProcessLog {
+        /// The process's log (`--log-format json`).
+        #[arg(long)]
+        log: PathBuf,
+        /// The process's standard output: its JSON report is the last line.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
     /// Prints the simulation's benchmark lines (physics_step_us, control_step_us, env_steps_per_s).
     Bench {
         /// The config file.
@@ -159,6 +210,9 @@ enum Command {
         /// Replaces `physics.solver_iterations`.
         #[arg(long)]
         solver_iterations: Option<u32>,
+        /// Prints only this line's number (for scripts), not the JSON lines.
+        #[arg(long, value_name = "NAME")]
+        value_of: Option<String>,
     },
 }
 
@@ -324,6 +378,67 @@ fn run(command: Command) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Ceiling { config: config_path, try_policies, judge, episodes, tries, threads, out, json } => {
+            let mut config = load_config(&config_path)?;
+            let ceiling = config
+                .ceiling
+                .as_mut()
+                .ok_or_else(|| BadInput(format!("{}: {}", config_path.display(), CeilingError::NoSearch)))?;
+            if let Some(t) = tries {
+                ceiling.tries_per_draw = t;
+            }
+            if config.randomisation.is_none() {
+                return Err(BadInput(format!(
+                    "{}: the config has no [randomisation]: every draw is the fixed scene, nothing to slice",
+                    config_path.display()
+                ))
+                .into());
+            }
+            build_environment(&config, &config_path)?;
+            let mut request = EvaluationRequest::final_evaluation(&config.training);
+            if let Some(n) = episodes {
+                request.episodes = n.min(request.episodes);
+            }
+            let load = |path: &Path| -> Result<NamedPolicy, CeilingError> {
+                let policy = LearnedPolicy::load(path, &config)
+                    .map_err(|e| CeilingError::Policy(format!("{}: {e}", path.display())))?;
+                Ok(NamedPolicy { name: path.display().to_string(), policy: Box::new(policy) })
+            };
+            // Every file loads before the search starts (bad input, exit 2).
+            for p in try_policies.iter().chain(judge.iter()) {
+                load(p).map_err(|e| BadInput(e.to_string()))?;
+            }
+            let make = || -> Result<(Vec<NamedPolicy>, Option<NamedPolicy>), CeilingError> {
+                let tried = try_policies.iter().map(|p| load(p)).collect::<Result<Vec<_>, _>>()?;
+                Ok((tried, judge.as_deref().map(load).transpose()?))
+            };
+            let mut file = std::fs::File::create(&out)
+                .map_err(|e| BadInput(format!("{}: cannot create the --out file: {e}", out.display())))?;
+            tracing::info!(draws = request.episodes, seeds = ?request.seeds, threads, "searching");
+            let started = std::time::Instant::now();
+            let verdicts = search(&config, &request, threads, &make)?;
+            for v in &verdicts {
+                writeln!(file, "{}", serde_json::to_string(v)?)?;
+            }
+            file.sync_all().with_context(|| format!("{}: cannot write the verdicts", out.display()))?;
+            let summary = slices::summary(&verdicts);
+            let rows = slices::slices(&config, &verdicts);
+            tracing::info!(
+                ceiling = summary.ceiling,
+                episodes_run = summary.episodes_run,
+                seconds = started.elapsed().as_secs_f64(),
+                "searched"
+            );
+            if json {
+                println!("{}", serde_json::to_string(&summary)?);
+                for r in &rows {
+                    println!("{}", serde_json::to_string(r)?);
+                }
+            } else {
+                print!("{}", slices::markdown(&summary, &rows));
+            }
+            Ok(())
+        }
         Command::Sweep { config: config_path, policy, label, friction, episodes, seed, fixed_scene } => {
             let config = load_config(&config_path)?;
             let config = if fixed_scene { config.at_fixed_scene() } else { config };
@@ -355,7 +470,29 @@ fn run(command: Command) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench { config: config_path, seconds, hold_state, solver_iterations } => {
+        Command::ProcessLog { log, report } => {
+            let read = |path: &Path| {
+                std::fs::read_to_string(path).map_err(|e| BadInput(format!("{}: cannot read it: {e}", path.display())))
+            };
+            let found = grasp_actor::process_log::read(&read(&log)?);
+            println!("json_lines {}", found.json_lines);
+            match found.first_weights_after_ms {
+                Some(ms) => println!("first_weights_after_ms {ms:.1}"),
+                None => println!("first_weights_after_ms none"),
+            }
+            println!("restarted_learner_seen {}", found.restarted_learner_seen);
+            let end = match &report {
+                Some(path) => read(path)?
+                    .lines()
+                    .rev()
+                    .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+                    .and_then(|v| v.get("end").and_then(|e| e.as_str()).map(str::to_owned)),
+                None => None,
+            };
+            println!("end {}", end.as_deref().unwrap_or("none"));
+            Ok(())
+        }
+        Command::Bench { config: config_path, seconds, hold_state, solver_iterations, value_of } => {
             let config = load_config(&config_path)?
                 .with_overrides(&Overrides { solver_iterations, ..Overrides::default() })
                 .map_err(|e| BadInput(e.to_string()))?;
@@ -372,6 +509,14 @@ fn run(command: Command) -> anyhow::Result<()> {
                 .with_context(|| {
                     format!("{}: cannot write the held state", hold_state.as_deref().unwrap_or(Path::new("")).display())
                 })?;
+            if let Some(name) = value_of {
+                let line = lines.iter().find(|l| l.name == name).ok_or_else(|| {
+                    let names: Vec<&str> = lines.iter().map(|l| l.name).collect();
+                    BadInput(format!("--value-of {name}: no such line; actor bench prints {names:?}"))
+                })?;
+                println!("{}", line.value);
+                return Ok(());
+            }
             for line in lines {
                 println!("{}", serde_json::to_string(&line)?);
             }

@@ -43,7 +43,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use crate::env::{EnvError, Environment, EpisodeEnd};
+use crate::env::{EnvError, Environment, EpisodeEnd, UnservableDraws};
 use crate::eval::{evaluate, evaluate_observed};
 use crate::policy::LearnedPolicy;
 use crate::render::Recorder;
@@ -71,6 +71,10 @@ pub enum RunEnd {
     Terminated,
     /// No learner was connected for `training.learner_gone_timeout_s`.
     LearnerGone,
+    /// No learner was connected and the run had been told to stop before
+    /// (its end mark, `grasp_protocol::transport::namespace::RunEndMark`):
+    /// this actor joined after the run ended. Exits 0, as a stop does.
+    RunEnded,
 }
 
 /// What an actor did, reported when it ends.
@@ -100,6 +104,9 @@ pub struct ActorReport {
     /// until the first weights were taken in: how long a (re)started actor
     /// takes to rejoin; null if none arrived.
     pub first_weights_after_s: Option<f64>,
+    /// Drawn starts the arm could not serve, in training and evaluation
+    /// episodes (drawn again, or the fixed scene: counted, never a crash).
+    pub unservable_draws: UnservableDraws,
 }
 
 /// The actor failed.
@@ -217,12 +224,14 @@ impl Actor {
                 eval_s: 0.0,
                 wait_s: 0.0,
                 first_weights_after_s: None,
+                unservable_draws: UnservableDraws::default(),
             },
         })
     }
 
     fn main_loop(&mut self) -> Result<ActorReport, ActorRunError> {
         let gone_after = Duration::from_secs_f64(self.config.training.learner_gone_timeout_s);
+        let ended_grace = Duration::from_secs_f64(self.config.training.run_ended_grace_s);
         let mut learner_last_seen = Instant::now();
         let mut learner_was_connected = false;
         // Idle with weights this long: tell the learner again that this
@@ -274,6 +283,13 @@ impl Actor {
             }
             if learner {
                 learner_last_seen = Instant::now();
+            } else if learner_last_seen.elapsed() > ended_grace && self.port.run_ended() {
+                tracing::info!(
+                    actor_id = self.id,
+                    grace_s = ended_grace.as_secs_f64(),
+                    "the run was told to stop before this actor joined and no learner came; exiting"
+                );
+                return Ok(self.end(RunEnd::RunEnded));
             } else if learner_last_seen.elapsed() > gone_after {
                 tracing::warn!(actor_id = self.id, timeout_s = gone_after.as_secs_f64(), "no learner; exiting");
                 return Ok(self.end(RunEnd::LearnerGone));
@@ -304,11 +320,20 @@ impl Actor {
     fn end(&mut self, end: RunEnd) -> ActorReport {
         self.report.end = end;
         self.report.weights_received = self.port.stats().weights_received;
+        let mut unservable = self.env.unservable_draws();
+        if let Some(e) = &self.eval_env {
+            let u = e.unservable_draws();
+            unservable.redraws += u.redraws;
+            unservable.fixed_scene_fallbacks += u.fixed_scene_fallbacks;
+        }
+        self.report.unservable_draws = unservable;
         tracing::info!(
             actor_id = self.id,
             ?end,
             batches = self.report.batches,
             env_steps = self.report.env_steps,
+            redraws = unservable.redraws,
+            fixed_scene_fallbacks = unservable.fixed_scene_fallbacks,
             "actor ends"
         );
         self.report.clone()
@@ -327,6 +352,7 @@ impl Actor {
                 self.report.first_weights_after_s = Some(after_s);
                 tracing::info!(
                     actor_id = self.id,
+                    event = crate::process_log::FIRST_WEIGHTS,
                     policy_version = version,
                     after_start_ms = after_s * 1e3,
                     "first weights arrived"
@@ -338,6 +364,7 @@ impl Actor {
                 // for is void; the new one asks again.
                 tracing::info!(
                     actor_id = self.id,
+                    event = crate::process_log::RESTARTED_LEARNER,
                     policy_version = version,
                     held,
                     "a restarted learner's weights arrived; dropping the old learner's requests"

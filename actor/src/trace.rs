@@ -15,7 +15,7 @@
 //! | `tool_point_m` | the tool point (collar centre) |
 //! | `end_effector_pose` | the end effector link's frame |
 //! | `cuboid_pose` | the cuboid's centre and orientation |
-//! | `observation` | the observation after the step, one key per entry in the preset's order (`ObservationPreset::fields`: names and meanings in the README's observation table) |
+//! | `observation` | the observation after the step, one key per entry in the preset's order (`ObservationPreset::fields`: names and meanings in the observation table of docs/simulation.md) |
 //! | `reward` | the step's reward (Table 1) |
 //! | `info.action` | `{"v_y_m_s", "omega_rad_s"}` as applied, after clipping |
 //! | `info.contacts` | `{"cuboid_end_effector", "cuboid_desk", "cuboid_arm"}` |

@@ -2,26 +2,26 @@
 //! (report.toml, fast.toml) must give exactly the episodes it gave before
 //! per-episode draws existed. Every step's observation, reward, flags,
 //! joint angles and cuboid pose of scripted, random and learned episodes are
-//! hashed (their exact bits) and compared with pins taken from the code
-//! before randomisation was added. A pin changes only on purpose, with a
-//! reason in the commit (a physics fix is one; a refactor is not).
+//! hashed (their exact bits) and compared with pins: a change detector.
+//! The pins were first taken before randomisation was added and re-taken
+//! on purpose since (fast.toml's twice, each time its physics changed, the
+//! reason in the commit); a refactor never moves them, a physics change
+//! does and says so.
 
 mod common;
 
 use grasp_actor::env::Environment;
 use grasp_actor::policy::{LearnedPolicy, Policy, RandomPolicy, ScriptedPolicy};
 use grasp_protocol::config::Config;
+use grasp_protocol::hash::Fnv1a64;
 use grasp_protocol::seeds::SeedSet;
 
-/// FNV-1a over the bits of everything a step shows.
-struct Bits(u64);
+/// FNV-1a (the protocol's own) over the bits of everything a step shows.
+struct Bits(Fnv1a64);
 
 impl Bits {
     fn feed(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 ^= u64::from(b);
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+        self.0.write(bytes);
     }
     fn f64s(&mut self, values: &[f64]) {
         for v in values {
@@ -34,7 +34,7 @@ impl Bits {
 fn episodes_hash(config: &Config, policy: &mut dyn Policy, episodes: u64) -> u64 {
     let mut env = Environment::new(config).unwrap();
     let seeds = SeedSet::study(2024);
-    let mut h = Bits(0xcbf2_9ce4_8422_2325);
+    let mut h = Bits(Fnv1a64::new());
     for i in 0..episodes {
         let seed = seeds.episode_seed(i);
         let first: Vec<u8> = env.reset(seed).iter().flat_map(|o| o.to_bits().to_le_bytes()).collect();
@@ -55,7 +55,7 @@ fn episodes_hash(config: &Config, policy: &mut dyn Policy, episodes: u64) -> u64
             }
         }
     }
-    h.0
+    h.0.finish()
 }
 
 fn hashes(config: &Config) -> [u64; 3] {

@@ -1,7 +1,9 @@
 //! The robust preset's per-episode draws: reproducible from the episode
 //! seed, inside their ranges, applied to the physics, and reaching the
 //! observation in the documented order; ranges the robot cannot serve are
-//! refused before any episode runs, naming the key.
+//! refused before any episode runs, naming the key; a drawn start inside
+//! the ranges that the arm cannot serve is drawn again (counted), never a
+//! crash (100,000 starts over robust.toml's ranges).
 
 mod common;
 
@@ -88,7 +90,7 @@ fn draws_stay_in_their_ranges_and_reach_the_physics() {
     assert!(positive > 60 && negative > 60, "both directions are drawn: {positive} / {negative}");
 }
 
-/// The documented order (the README's observation table): entry i of a
+/// The documented order (the observation table of docs/simulation.md): entry i of a
 /// `robust` observation is `ObservationPreset::Robust.fields()[i]`, and the
 /// path's parameters and the cuboid's nominal size sit there, scaled as
 /// documented.
@@ -155,4 +157,32 @@ fn ranges_the_robot_cannot_serve_are_refused_naming_the_key() {
         "randomisation.cuboid_side_m",
         "collar_58mm.urdf",
     );
+}
+
+/// Regression (reset panicked on a drawn start out of IK reach: only the
+/// ranges' corners were checked): 100,000 starts over robust.toml's ranges,
+/// every one served, each a draw of the range's own values; unservable
+/// draws are counted and drawn again, not fatal.
+#[test]
+fn a_hundred_thousand_drawn_starts_are_served_without_a_crash() {
+    let config = robust();
+    let r = config.randomisation.clone().expect("robust.toml randomises");
+    let mut env = Environment::new(&config).unwrap();
+    let seeds = SeedSet::study(21);
+    const STARTS: u64 = 100_000;
+    for i in 0..STARTS {
+        env.reset(seeds.episode_seed(i));
+        let d = env.draw();
+        let u = env.unservable_draws();
+        if d.randomised {
+            within(d.cuboid_size_m[2], r.cuboid_length_m, "cuboid length");
+            within(d.end_effector_friction, r.end_effector_friction, "collar friction");
+        } else {
+            assert!(u.fixed_scene_fallbacks > 0, "start {i}: the fixed scene only as a counted fallback");
+        }
+        assert!(env.observation().iter().all(|v| v.is_finite()), "start {i}: {:?}", env.observation());
+    }
+    let u = env.unservable_draws();
+    eprintln!("{STARTS} starts: {} redraws, {} fixed-scene fallbacks", u.redraws, u.fixed_scene_fallbacks);
+    assert!(u.redraws <= STARTS / 100, "more than 1 % of robust.toml's draws are out of reach: {u:?}");
 }

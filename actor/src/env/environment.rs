@@ -104,6 +104,26 @@ pub struct Environment {
     observation: [f32; MAX_OBSERVATION_DIM],
     servo: ServoGains,
     servo_reference_rad: [f64; NUM_JOINTS],
+    /// The arm's joint limits (rad), from the robot description.
+    joint_limits_rad: [(f64, f64); NUM_JOINTS],
+    /// `config` without `[randomisation]`: the fixed scene an episode falls
+    /// back to when no draw of its seed is reachable.
+    fixed_scene: Config,
+    /// Draws the arm could not serve, over this environment's life.
+    unservable: UnservableDraws,
+}
+
+/// Drawn starts the arm could not serve (out of the IK's reach, or a joint
+/// past its limit), counted over an environment's life. Each is drawn
+/// again from the same episode seed's stream, so the episode stays a
+/// function of its seed; after `randomisation.max_redraws` redraws the
+/// episode is the fixed scene instead.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct UnservableDraws {
+    /// Draws thrown away and drawn again.
+    pub redraws: u64,
+    /// Episodes that ran the fixed scene because every redraw was unservable too.
+    pub fixed_scene_fallbacks: u64,
 }
 
 impl Environment {
@@ -135,6 +155,7 @@ impl Environment {
             &limits,
         )?;
         let end_effector_to_tool_point = robot.flange_to_end_effector.inverse() * robot.flange_to_tool_point;
+        let fixed_scene = Config { randomisation: None, ..config.clone() };
         let fixed = PlannedPath::fixed(&config.path);
         let controller = ResolvedRateController::new(&robot, &config.control, fixed, template.base_pose);
         let scene = Scene::from_template(&template);
@@ -163,6 +184,9 @@ impl Environment {
                 damping_per_s: config.control.servo_damping_per_s,
             },
             servo_reference_rad: start_q_rad,
+            joint_limits_rad: limits,
+            fixed_scene,
+            unservable: UnservableDraws::default(),
         };
         env.reset(0);
         Ok(env)
@@ -174,31 +198,16 @@ impl Environment {
     pub fn reset(&mut self, seed: u64) -> &[f32] {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.scene = Scene::from_template(&self.template);
-        self.drawn = draw(&self.config, &mut self.rng);
+        let start_q = self.draw_servable_start(seed);
         let d = &self.drawn.draw;
         self.reward = self.config.reward.clone();
         if d.randomised {
             let extra = 0.5 * (d.cuboid_size_m[2] - self.config.scene.cuboid_size_m[2]);
             self.reward.on_end_effector_max_distance_m += extra;
             self.reward.fall_max_distance_m += extra;
-        }
-        // The planner's start: the fixed scene's, or for a drawn scene the
-        // collar centred on the planned cuboid and turned to its yaw.
-        let start_q = if d.randomised {
             self.scene.set_cuboid_size_and_mass(d.cuboid_size_m, d.cuboid_mass_kg);
             self.scene.set_pair_frictions(d.end_effector_friction, d.desk_friction);
-            let start = start_pose(&self.drawn.path, &self.start_rotation);
-            let target = self.template.base_pose.inverse() * start;
-            solve_ik(&self.kinematics, &target, &self.start_q_rad, &IkSettings::default()).unwrap_or_else(|e| {
-                panic!(
-                    "episode seed {seed}: the planned start {:?} is out of reach ({e}) although the ranges' corners \
-                     were checked reachable: narrow [randomisation]",
-                    self.drawn.draw
-                )
-            })
-        } else {
-            self.start_q_rad
-        };
+        }
         self.scene.set_joint_angles(&start_q);
         self.servo_reference_rad = start_q;
         self.scene.drive_joints(&self.servo_reference_rad, &[0.0; NUM_JOINTS], &self.servo);
@@ -225,6 +234,56 @@ impl Environment {
         self.start_s_m = self.drawn.path.s_of(&moment.tool_point);
         self.update_observation(&moment);
         self.observation()
+    }
+
+    /// Draws this episode (into `self.drawn`) from `self.rng` and returns
+    /// the planner's start joint angles: the fixed scene's, or for a drawn
+    /// scene the collar centred on the planned cuboid and turned to its
+    /// yaw. A drawn start the arm cannot serve is drawn again from the same
+    /// stream (counted), at most `randomisation.max_redraws` times; then the
+    /// episode is the fixed scene (counted, and logged).
+    fn draw_servable_start(&mut self, seed: u64) -> [f64; NUM_JOINTS] {
+        let max_redraws = self.config.randomisation.as_ref().map_or(0, |r| r.max_redraws);
+        let mut redraws = 0;
+        loop {
+            self.drawn = draw(&self.config, &mut self.rng);
+            if !self.drawn.draw.randomised {
+                return self.start_q_rad;
+            }
+            let start = start_pose(&self.drawn.path, &self.start_rotation);
+            let target = self.template.base_pose.inverse() * start;
+            let why = match solve_ik(&self.kinematics, &target, &self.start_q_rad, &IkSettings::default()) {
+                Ok(q) => match (0..NUM_JOINTS).find(|&i| {
+                    let (lo, hi) = self.joint_limits_rad[i];
+                    !(lo..=hi).contains(&q[i])
+                }) {
+                    None => return q,
+                    Some(i) => format!("joint {} would be at {:.3} rad, past its limits", i + 1, q[i]),
+                },
+                Err(e) => e.to_string(),
+            };
+            if redraws < max_redraws {
+                redraws += 1;
+                self.unservable.redraws += 1;
+                tracing::debug!(seed, redraws, draw = ?self.drawn.draw, why, "a drawn start out of the arm's reach: drawn again");
+                continue;
+            }
+            self.unservable.fixed_scene_fallbacks += 1;
+            tracing::warn!(
+                seed,
+                redraws,
+                why,
+                "no drawn start of this episode seed is in the arm's reach after randomisation.max_redraws \
+                 redraws: the episode is the fixed scene; narrow [randomisation] if this recurs"
+            );
+            self.drawn = draw(&self.fixed_scene, &mut self.rng);
+            return self.start_q_rad;
+        }
+    }
+
+    /// The draws the arm could not serve so far (see [`UnservableDraws`]).
+    pub fn unservable_draws(&self) -> UnservableDraws {
+        self.unservable
     }
 
     /// What this episode's reset drew.
@@ -433,3 +492,7 @@ fn blank_status() -> CuboidStatus {
         distance_to_tool_point_m: f64::NAN,
     }
 }
+
+#[cfg(test)]
+#[path = "redraw_tests.rs"]
+mod redraw_tests;

@@ -6,8 +6,8 @@ mod observation;
 mod reward;
 mod task;
 
-pub use draw::{jam_angle_rad, EpisodeDraw, RangeError};
-pub use environment::{EnvError, Environment, EpisodeEnd, StepInfo, StepOutcome};
+pub use draw::{jam_angle_rad, nominal_vertex, EpisodeDraw, RangeError};
+pub use environment::{EnvError, Environment, EpisodeEnd, StepInfo, StepOutcome, UnservableDraws};
 pub use observation::observe;
 pub use reward::{horizontal_potential, table1_reward, Verdict};
 pub use task::{assess, CuboidStatus};

@@ -9,9 +9,10 @@
 //!
 //! The numbers are `[reward]` config values; the words are defined in [`super::task`].
 //! Two optional shaping changes, both off in `report.toml`:
-//! [`horizontal_potential`] on top of Table 1 (`reward.horizontal_potential`),
-//! and `reward.shaping_while_horizontal`, which pays the on-end-effector terms
-//! while the cuboid is horizontal too.
+//! [`horizontal_potential`] on top of Table 1 (`reward.horizontal_potential`,
+//! a potential difference that also penalises tilt every step: not
+//! policy-invariant), and `reward.shaping_while_horizontal`, which pays the
+//! on-end-effector terms while the cuboid is horizontal too.
 
 use grasp_protocol::config::RewardConfig;
 
@@ -49,11 +50,20 @@ pub fn table1_reward(status: &CuboidStatus, z0_m: f64, stable_for_s: f64, reward
 
 /// The shaping potential Φ(s) = −`reward.horizontal_potential` · tilt / 90°
 /// of a state: 0 with the cuboid horizontal, −`horizontal_potential` with it
-/// upright. A step from s to s′ adds Φ(s′) − Φ(s) to Table 1's reward
-/// (potential-based shaping, Ng, Harada & Russell 1999): over an episode the
-/// term sums to Φ(last) − Φ(first), so it pays for ending horizontal, not
-/// for any way of getting there. Undiscounted on purpose: γ·Φ(s′) − Φ(s)
-/// with Φ < 0 would pay (1 − γ)·|Φ| for every step spent away from horizontal.
+/// upright. A step from s to s′ adds the undiscounted Φ(s′) − Φ(s) to
+/// Table 1's reward; over an episode the undiscounted sum is
+/// Φ(last) − Φ(first).
+///
+/// This is not potential-based shaping in the sense of Ng, Harada & Russell
+/// (1999) and not policy-invariant: the learner maximises the return
+/// discounted by γ (`ppo.discount`, 0.95 in fast.toml and robust.toml), and
+/// Φ(s′) − Φ(s) = [γ·Φ(s′) − Φ(s)] + (1 − γ)·Φ(s′), the invariant term plus
+/// (1 − γ)·Φ(s′) every step. With Φ ≤ 0 that is a dense penalty on tilt, up
+/// to (1 − γ)·`horizontal_potential` a step upright (30 at γ = 0.95 and 600).
+/// Chosen on purpose: with the invariant γ·Φ(s′) − Φ(s) a step that stays
+/// upright earns (1 − γ)·|Φ|, and the fast preset's policy learned to keep
+/// the cuboid upright, leaning on the desk (docs/training.md, "How the fast
+/// preset got its settings").
 ///
 /// A fallen cuboid has no potential: Φ(fall) = −`horizontal_potential`, the
 /// upright start's value, so a fall takes back whatever the tilt toward
