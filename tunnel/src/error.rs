@@ -25,7 +25,7 @@ pub enum SettingsError {
         message: String,
     },
     /// `--poll-period-ms` is out of range.
-    #[error("--poll-period-ms {ms}: must be an integer in [1, 10000]")]
+    #[error("--poll-period-ms {ms}: must be an integer in [1, 600000]")]
     PollPeriod {
         /// The value given.
         ms: u64,
@@ -87,6 +87,16 @@ pub enum StartError {
         /// What went wrong.
         cause: String,
     },
+    /// A wake-up of the bridge (a listener on one of the run's event
+    /// services, or the socket pair zenoh's callbacks write to) could not
+    /// be made.
+    #[error("the tunnel's wake-up on {service}: {cause}")]
+    Wakeup {
+        /// The event service, or `zenoh`.
+        service: &'static str,
+        /// What went wrong.
+        cause: String,
+    },
     /// A run service was not listed by iceoryx2 after it was opened.
     #[error("run {run}: service {service} is not listed by iceoryx2")]
     Unlisted {
@@ -105,4 +115,30 @@ pub enum StartError {
         /// iceoryx2's reason.
         cause: iceoryx2_services_tunnel::CreationError,
     },
+}
+
+/// The bridge's loop could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The WaitSet could not be made.
+    #[error("cannot create the tunnel's WaitSet: {0}")]
+    WaitSet(String),
+    /// A wake-up could not be attached to the WaitSet.
+    #[error("cannot attach the wake-up on {what} to the tunnel's WaitSet: {cause}")]
+    Attach {
+        /// The event service, or `zenoh`.
+        what: &'static str,
+        /// What went wrong.
+        cause: String,
+    },
+}
+
+/// The readiness file could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("--ready-file {path}: {cause}", path = .path.display())]
+pub struct ReadyFileError {
+    /// The file.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub cause: std::io::Error,
 }

@@ -27,10 +27,16 @@ pub struct TunnelArgs {
     /// A zenoh endpoint of another host's tunnel to connect to; repeatable.
     #[arg(long, value_name = "ENDPOINT")]
     pub connect: Vec<String>,
-    /// How often to move samples and events across (ms); replaces
-    /// `tunnel.poll_period_ms`.
+    /// How often the tunnel does its housekeeping (ms): discovery, the
+    /// link's status, and a move of anything no wake-up announced; replaces
+    /// `tunnel.poll_period_ms`. Samples and events cross on their wake-ups.
     #[arg(long, value_name = "MS")]
     pub poll_period_ms: Option<u64>,
+    /// Once the tunnel runs (its zenoh session listens and its services are
+    /// named), this file is written (atomically) with one JSON line: its
+    /// pid, listen and connect endpoints. For scripts that wait for it.
+    #[arg(long, value_name = "FILE")]
+    pub ready_file: Option<PathBuf>,
     /// PEM file of the certificate authority both hosts' certificates are
     /// signed by; with --tls-cert and --tls-key every endpoint must be `tls/…`.
     #[arg(long, value_name = "FILE", requires_all = ["tls_cert", "tls_key"])]
@@ -66,8 +72,10 @@ pub struct Settings {
     pub listen: Vec<String>,
     /// Endpoints to connect to.
     pub connect: Vec<String>,
-    /// The poll period.
+    /// The housekeeping period.
     pub poll_period: Duration,
+    /// Where to say that the tunnel runs.
+    pub ready_file: Option<PathBuf>,
     /// TLS certificates, if the links are TLS.
     pub tls: Option<TlsFiles>,
 }
@@ -90,7 +98,7 @@ impl Settings {
             })?;
         }
         let poll_ms = args.poll_period_ms.unwrap_or(config.tunnel.poll_period_ms);
-        if !(1..=10_000).contains(&poll_ms) {
+        if !(1..=600_000).contains(&poll_ms) {
             return Err(SettingsError::PollPeriod { ms: poll_ms });
         }
         let tls = match (args.tls_root_ca, args.tls_cert, args.tls_key) {
@@ -109,7 +117,15 @@ impl Settings {
         } else if let Some(tls_endpoint) = listen.iter().chain(&connect).find(|e| e.starts_with("tls/")) {
             return Err(SettingsError::TlsWithoutCertificates { endpoint: tls_endpoint.clone() });
         }
-        Ok(Self { config, run, listen, connect, poll_period: Duration::from_millis(poll_ms), tls })
+        Ok(Self {
+            config,
+            run,
+            listen,
+            connect,
+            poll_period: Duration::from_millis(poll_ms),
+            tls,
+            ready_file: args.ready_file,
+        })
     }
 
     /// The zenoh namespace of this run: every key the tunnel uses lives

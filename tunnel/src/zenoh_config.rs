@@ -71,8 +71,10 @@ mod tests {
     /// only, connects nowhere, and finds no peer by scouting.
     #[test]
     fn by_default_it_listens_on_loopback_only_and_does_not_scout() {
-        let config = zenoh_config(&settings(&[])).unwrap();
-        assert_eq!(get(&config, "listen/endpoints"), serde_json::json!(["tcp/127.0.0.1:7447"]));
+        let settings = settings(&[]);
+        assert!(settings.config.tunnel.listen.iter().all(|e| e.starts_with("tcp/127.0.0.1:")), "{settings:?}");
+        let config = zenoh_config(&settings).unwrap();
+        assert_eq!(get(&config, "listen/endpoints"), serde_json::json!(settings.config.tunnel.listen));
         assert_eq!(get(&config, "connect/endpoints"), serde_json::json!([]));
         assert_eq!(get(&config, "scouting/multicast/enabled"), serde_json::json!(false));
         assert_eq!(get(&config, "scouting/gossip/enabled"), serde_json::json!(false));
