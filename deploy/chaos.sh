@@ -30,7 +30,7 @@
 #   (actors_alive_while_learner_dead, of actors; their CPU use then in
 #   waiting_actor_cpu_percent_max), and rejoined the resumed learner
 #   (actors_rejoined_resumed_learner >= 1);
-# - restarted actors got the newest weights (rejoin_count, rejoin_ms_*);
+# - restarted actors got the newest weights (rejoin_count >= 1, rejoin_ms_*);
 # - nothing of the run is left in /dev/shm (shm_files_left 0).
 set -euo pipefail
 umask 077
@@ -69,7 +69,9 @@ start_actor() {
   grasp_start_actor "$1" "actor-$1.$k"
   actor_starts[$1]=$((k + 1))
 }
-recorded() { if [ -f "$run_dir/metrics.jsonl" ]; then wc -l <"$run_dir/metrics.jsonl"; else echo 0; fi; }
+# progress KEY: the run's `learner run-progress` value KEY (iterations, checkpoints, ...).
+progress() { "$bin/learner" run-progress --run-dir "$run_dir" | grasp_value_of "$1"; }
+recorded() { progress iterations; }
 # cpu_ticks PID: user + system CPU time of PID in clock ticks (fields 14 and 15 of /proc/PID/stat).
 cpu_ticks() {
   local stat
@@ -103,8 +105,10 @@ while grasp_alive "$grasp_learner_pid"; do
   # after the learner has sent its stop and ended, and then waits for a
   # learner that never comes (seen once: a kill at iteration 39 of 40).
   [ "$done_now" -ge $((total - 2)) ] && continue
-  if [ "$learner_kills" = 0 ] && [ "$done_now" -ge "$learner_kill_at" ] && compgen -G "$run_dir/checkpoints/*.json" >/dev/null; then
-    kill -KILL "$grasp_learner_pid"
+  if [ "$learner_kills" = 0 ] && [ "$done_now" -ge "$learner_kill_at" ] && [ "$(progress checkpoints)" -gt 0 ]; then
+    # The learner may have ended just now (its last iteration): then there
+    # is nothing to kill, and the loop ends on its own.
+    kill -KILL "$grasp_learner_pid" 2>/dev/null || { echo "chaos.sh: the learner ended before its kill" >&2; break; }
     wait "$grasp_learner_pid" 2>/dev/null || true
     learner_kills=1
     echo "chaos.sh: kill -9 learner at iteration $(recorded)" >&2
@@ -143,52 +147,35 @@ grasp_report learner_exit_status "$status"
 grasp_report checkpoint_every_iterations "$checkpoint_every"
 grasp_report actors_alive_while_learner_dead "$alive_while_dead"
 grasp_report waiting_actor_cpu_percent_max "$waiting_cpu_max"
-# From the actors' JSON reports and logs: who was stopped by the learner
-# (the report of each actor's last process), who saw a restarted learner's
-# weights, and how soon restarted actors had the newest weights.
-actor_results="$(python3 - "$logs" "$actors" <<'PY'
-import glob, json, sys
-
-logs, actors = sys.argv[1], int(sys.argv[2])
-
-
-def json_lines(path):
-    out = []
-    try:
-        with open(path) as f:
-            for line in f:
-                try:
-                    out.append(json.loads(line))
-                except ValueError:
-                    pass
-    except FileNotFoundError:
-        pass
-    return out
-
-
-stopped, rejoined, rejoin_ms = 0, 0, []
-for i in range(actors):
-    starts = sorted(int(p.rsplit(".", 2)[1]) for p in glob.glob(f"{logs}/actor-{i}.*.log"))
-    saw_restarted_learner = False
-    for k in starts:
-        log = json_lines(f"{logs}/actor-{i}.{k}.log")
-        saw_restarted_learner |= any(
-            str(v.get("message", "")).startswith("a restarted learner's weights arrived") for v in log
-        )
-        first = [v["after_start_ms"] for v in log if v.get("message") == "first weights arrived"]
-        if k > 0 and first:  # the first processes waited for the learner's start
-            rejoin_ms.append(first[0])
-    reports = json_lines(f"{logs}/actor-{i}.{starts[-1]}.json") if starts else []
-    stopped += bool(reports) and reports[-1].get("end") == "stopped"
-    rejoined += saw_restarted_learner
-print(f"actors_stopped_by_learner {stopped}")
-print(f"actors_rejoined_resumed_learner {rejoined}")
-print(f"rejoin_count {len(rejoin_ms)}")
-print(f"rejoin_ms_max {max(rejoin_ms, default=0.0):.1f}")
-print(f"rejoin_ms_mean {sum(rejoin_ms) / len(rejoin_ms) if rejoin_ms else 0.0:.1f}")
-PY
-)"
-grasp_report_lines <<<"$actor_results"
+# From each actor process's log and report, as `actor process-log` reads
+# them: who was stopped by the learner (the report of each actor's last
+# process), who saw a restarted learner's weights, and how soon restarted
+# actors had the newest weights.
+stopped=0 rejoined=0 rejoin_count=0 rejoin_ms_max=0 rejoin_ms_sum=0
+for ((i = 0; i < actors; i++)); do
+  saw_restarted=0
+  starts="${actor_starts[$i]:-0}"
+  for ((k = 0; k < starts; k++)); do
+    declare -A p=()
+    while read -r key value; do p[$key]="$value"; done < <("$bin/actor" process-log \
+      --log "$logs/actor-$i.$k.log" --report "$logs/actor-$i.$k.json")
+    [ "${p[restarted_learner_seen]:-}" = true ] && saw_restarted=1
+    # The first processes waited for the learner's start: only restarts count.
+    if [ "$k" -gt 0 ] && [ "${p[first_weights_after_ms]:-none}" != none ]; then
+      rejoin_count=$((rejoin_count + 1))
+      rejoin_ms_sum=$(awk -v a="$rejoin_ms_sum" -v b="${p[first_weights_after_ms]}" 'BEGIN { printf "%.1f", a + b }')
+      rejoin_ms_max=$(awk -v a="$rejoin_ms_max" -v b="${p[first_weights_after_ms]}" 'BEGIN { printf "%.1f", (b > a ? b : a) }')
+    fi
+    if [ "$k" = $((starts - 1)) ] && [ "${p[end]:-}" = stopped ]; then stopped=$((stopped + 1)); fi
+    unset p
+  done
+  rejoined=$((rejoined + saw_restarted))
+done
+grasp_report actors_stopped_by_learner "$stopped"
+grasp_report actors_rejoined_resumed_learner "$rejoined"
+grasp_report rejoin_count "$rejoin_count"
+grasp_report rejoin_ms_max "$rejoin_ms_max"
+grasp_report rejoin_ms_mean "$(awk -v s="$rejoin_ms_sum" -v n="$rejoin_count" 'BEGIN { printf "%.1f", (n > 0 ? s / n : 0) }')"
 grasp_report shm_files_left "$shm_left"
 # The run's own results (stop reason, resumes, iterations redone) come from verify-run.
 grasp_verify_run || fail "verify-run found the run inconsistent (see above)"
@@ -209,5 +196,6 @@ if [ "$learner_kills" = 1 ]; then
   [ "$alive_while_dead" = "$actors" ] || fail "an actor exited while the learner was dead"
   [ "$(result actors_rejoined_resumed_learner)" -ge 1 ] || fail "no actor rejoined the resumed learner"
 fi
+[ "$(result rejoin_count)" -ge 1 ] || fail "no restarted actor got weights (see $logs/actor-*.log)"
 [ "$shm_left" = 0 ] || fail "$shm_left shared-memory files of the run are left in /dev/shm"
 echo "chaos ok"

@@ -7,7 +7,7 @@
 # messages) before sourcing, and `set -euo pipefail`. Functions exit 2 on bad
 # input. Variables they set:
 #   actors config run_dir iterations seed bin   the common flags (grasp_parse_flags)
-#   logs run_id prefix                          grasp_setup_run
+#   logs run_id                                 grasp_setup_run
 #   grasp_learner_pid grasp_actor_pid[ID]       grasp_start_learner, grasp_start_actor
 #   grasp_tunnel_pid                            grasp_start_tunnel
 # A caller that starts a tunnel sets grasp_with_tunnel=1 before
@@ -20,7 +20,6 @@ grasp_learner_pid=""
 grasp_tunnel_pid=""
 grasp_with_tunnel="${grasp_with_tunnel:-0}"
 run_id=""
-prefix=""
 
 # grasp_usage [STATUS]: prints the calling script's header comment (its
 # usage) on stderr and exits with STATUS (default 2).
@@ -114,6 +113,21 @@ grasp_bin_dir() {
   (cd "$bin" && pwd)
 }
 
+# grasp_unit_setting UNIT KEY: prints KEY's value in deploy/systemd/UNIT
+# (its last `KEY=` line, as systemd reads it); exits 2 if it has none.
+grasp_unit_setting() {
+  local file="$repo/deploy/systemd/$1" value
+  value="$(sed -n "s/^$2=//p" "$file" | tail -n 1)"
+  [ -n "$value" ] || { echo "$grasp_script: $file has no $2= setting" >&2; exit 2; }
+  printf '%s\n' "$value"
+}
+
+# grasp_status_in STATUS "STATUS...": true if STATUS is one of the
+# space-separated list (a unit's RestartPreventExitStatus).
+grasp_status_in() {
+  case " $2 " in *" $1 "*) return 0 ;; *) return 1 ;; esac
+}
+
 # grasp_config_get KEY: prints the config's value at the dotted KEY
 # (`learner config get`: strings bare); exits 2 with its message if the
 # config is invalid or has no such key.
@@ -124,7 +138,7 @@ grasp_config_get() {
 # grasp_setup_run NAME [DIR_PREFIX]: the run's folder (run_dir, default
 # runs/DIR_PREFIX<UTC time>; logs in its logs/), the binaries (bin), a
 # fresh run id (NAME-<time>-<pid>; the learner and the actors share it, it
-# is the iceoryx2 prefix's tail) and the config's iceoryx2 prefix. Then
+# is the iceoryx2 prefix's tail), after checking the config is one the binaries take. Then
 # installs the traps: on exit every process of the run is stopped and the
 # run's files removed; SIGINT, SIGTERM and SIGHUP (a lost terminal) do the
 # same and exit 130.
@@ -134,7 +148,8 @@ grasp_setup_run() {
   run_dir="$(cd "$run_dir" && pwd)"
   logs="$run_dir/logs"
   bin="$(grasp_bin_dir "$repo" "${bin:-}")"
-  prefix="$(grasp_config_get transport.iceoryx2_prefix)"
+  # A config the binaries refuse stops here, before anything starts (exit 2).
+  grasp_config_get transport.iceoryx2_prefix >/dev/null
   run_id="$1-$(date -u +%H%M%S)-$$"
   trap grasp_on_signal INT TERM HUP
   trap grasp_cleanup EXIT
@@ -183,10 +198,11 @@ grasp_start_actor() {
 }
 
 # grasp_start_tunnel ARG...: this host's `grasp-tunnel` of the run with
-# ARG... added (--listen/--connect ...); its log appended to logs/tunnel.log.
-# Sets grasp_tunnel_pid.
+# ARG... added (--listen/--connect ...); its report (`key value` lines
+# when it ends: what its link got to, --report-lines) appended to
+# logs/tunnel.report, its log to logs/tunnel.log. Sets grasp_tunnel_pid.
 grasp_start_tunnel() {
-  grasp_spawn /dev/null "$logs/tunnel.log" "$bin/grasp-tunnel" --log-format json \
+  grasp_spawn "$logs/tunnel.report" "$logs/tunnel.log" "$bin/grasp-tunnel" --log-format json --report-lines \
     --config "$config" --run-id "$run_id" "$@"
   grasp_tunnel_pid=$!
 }
@@ -239,17 +255,28 @@ grasp_stop_pids() {
   done
 }
 
+# grasp_run_files [--remove]: `learner run-files` of the run (the protocol
+# owns the naming rule): its `shared_memory N`, `iceoryx2 N` (and with
+# --remove, `left N`) lines.
+grasp_run_files() {
+  "$bin/learner" run-files --config "$config" --run-id "$run_id" "$@"
+}
+
 # grasp_remove_run_files: removes whatever of the run is left in /dev/shm
 # and /tmp/iceoryx2 (call it once every process of the run ended).
 grasp_remove_run_files() {
-  [ -n "$run_id" ] || return 0
-  rm -f /dev/shm/"$prefix$run_id"_* 2>/dev/null || true
-  rm -rf /tmp/iceoryx2/*"$prefix$run_id"_* 2>/dev/null || true
+  [ -n "$run_id" ] && [ -n "${bin:-}" ] && [ -x "$bin/learner" ] || return 0
+  grasp_run_files --remove >/dev/null 2>&1 || true
 }
 
 # grasp_shm_count: the run's files in /dev/shm.
 grasp_shm_count() {
-  (compgen -G "/dev/shm/$prefix${run_id}_*" || true) | wc -l
+  grasp_run_files | grasp_value_of shared_memory
+}
+
+# grasp_iox_count: the run's files and folders under /tmp/iceoryx2.
+grasp_iox_count() {
+  grasp_run_files | grasp_value_of iceoryx2
 }
 
 # grasp_cleanup: the EXIT trap: stops every process (grasp_stop_all) and
@@ -274,19 +301,33 @@ grasp_report() {
   printf '%s %s\n' "$1" "$2"
 }
 
+# grasp_value_of KEY: prints the value of the `KEY value` line on standard
+# input (a binary's report); exit status 1 if there is none.
+grasp_value_of() {
+  local key value found=1
+  while read -r key value; do
+    if [ "$key" = "$1" ]; then
+      printf '%s\n' "$value"
+      found=0
+    fi
+  done
+  return "$found"
+}
+
 # grasp_report_lines: grasp_report for each `key value` line on standard input.
 grasp_report_lines() {
   local key value
   while read -r key value; do grasp_report "$key" "$value"; done
 }
 
-# grasp_verify_run: `learner verify-run` on the run (the overrides it was
-# trained with come from its run.json); reports its `key value` lines
+# grasp_verify_run [ARG...]: `learner verify-run` on the run with ARG...
+# added (--local-host NAME: the batches split by host too; the overrides it
+# was trained with come from its run.json); reports its `key value` lines
 # (grasp_report; string values without their JSON quotes). On an
 # inconsistent run, returns its status with its message on stdout.
 grasp_verify_run() {
   local out status=0
-  out="$("$bin/learner" verify-run --config "$config" --run-dir "$run_dir" 2>"$logs/verify-run.err")" || status=$?
+  out="$("$bin/learner" verify-run --config "$config" --run-dir "$run_dir" "$@" 2>"$logs/verify-run.err")" || status=$?
   if [ "$status" != 0 ]; then
     cat "$logs/verify-run.err"
     return "$status"

@@ -10,8 +10,10 @@
 # libtorch), starts one learner and N actors (default 2) on a fresh run id
 # (so a fresh iceoryx2 prefix), logs each process to DIR/logs/, and shows one
 # progress line per iteration: a live line on a terminal, plain lines
-# otherwise. At the end DIR/summary.json holds the result. The exit status
-# is the learner's.
+# otherwise. At the end the learner prints a few lines: how the run stopped,
+# the final evaluation on held-out episodes, and where the plots, final.gif,
+# the TensorBoard files and DIR/summary.json are. The exit status is the
+# learner's.
 #
 # Defaults: --config assets/config/fast.toml, --run-dir runs/<time>; --seed N
 # replaces the config's ppo.seed and training.actor_seed; --solver-iterations
@@ -27,7 +29,7 @@
 # and remove the run's shared memory; if this script is killed, the learner
 # and actors get SIGTERM (--exit-with-parent) and stop cleanly by themselves.
 #
-# Across hosts (README, "Actors on other machines"): --listen ENDPOINT (a
+# Across hosts (docs/operations.md, "Actors on other machines"): --listen ENDPOINT (a
 # zenoh endpoint such as tcp/10.0.0.1:7447, repeatable) also starts this
 # host's grasp-tunnel listening there; --connect ENDPOINT starts it
 # connecting to another host's tunnel. A host given --connect and no
@@ -36,8 +38,14 @@
 # stops them). --first-actor N numbers this host's actors N, N+1, ...
 # (unique in the run); --host NAME is the host name the actors' batches
 # carry (default: the machine's); --tunnel-arg ARG passes ARG on to
-# grasp-tunnel (TLS: --tunnel-arg --tls-root-ca --tunnel-arg FILE ...). A
-# tunnel that ends with a status but 0 is started again after 1 s.
+# grasp-tunnel (TLS: --tunnel-arg --tls-root-ca --tunnel-arg FILE ...).
+#
+# Restarts follow the systemd units (deploy/systemd/, the one owner of the
+# policy): an actor or the tunnel that ends with a status but 0 is started
+# again after its unit's RestartSec, except for the units'
+# RestartPreventExitStatus (2: bad input, which a restart cannot mend).
+# More actors than the config's transport.max_actors allows are refused
+# before anything starts (exit 2).
 set -euo pipefail
 umask 077
 repo="$(cd "$(dirname "$0")/.." && pwd)"
@@ -45,10 +53,11 @@ grasp_script=run_local.sh
 # shellcheck source=deploy/lib.sh
 source "$repo/deploy/lib.sh"
 
-# The restart backoff (s), as the systemd units' RestartSec does it.
-restart_first_s=1
-restart_max_s=30
-restart_reset_after_s=60
+# The restart policy, read from the systemd units (their one owner).
+actor_restart_s="$(grasp_unit_setting grasp-actor@.service RestartSec)"
+tunnel_restart_s="$(grasp_unit_setting grasp-tunnel.service RestartSec)"
+actor_no_restart_status="$(grasp_unit_setting grasp-actor@.service RestartPreventExitStatus)"
+tunnel_no_restart_status="$(grasp_unit_setting grasp-tunnel.service RestartPreventExitStatus)"
 
 actors=2
 config="$repo/assets/config/fast.toml"
@@ -106,6 +115,13 @@ if [ -n "$solver_iterations" ]; then
   actor_args+=(--solver-iterations "$solver_iterations")
 fi
 
+# Refused before anything starts: ids the run's transport.max_actors does
+# not allow (their actors would exit 2 at once).
+max_actors="$(grasp_config_get transport.max_actors)"
+if [ $((first_actor + actors)) -gt "$max_actors" ]; then
+  echo "$grasp_script: --actors $actors (ids from $first_actor) needs actor ids up to $((first_actor + actors - 1)), but transport.max_actors = $max_actors in $config allows 0..$max_actors; give fewer actors or raise transport.max_actors" >&2
+  exit 2
+fi
 actor_ids=()
 for ((i = 0; i < actors; i++)); do actor_ids+=($((first_actor + i))); done
 tunnel_flags=("${tunnel_args[@]}")
@@ -117,6 +133,7 @@ echo "$grasp_script: run $run_id, $actors actors (ids ${actor_ids[*]}), config $
 : >"$logs/progress.txt"
 if [ "$tunnel" = 1 ]; then
   : >"$logs/tunnel.log"
+  : >"$logs/tunnel.report"
   grasp_start_tunnel "${tunnel_flags[@]}"
 fi
 if [ "$actors_only" = 0 ]; then
@@ -152,9 +169,9 @@ log_restart() {
     "$(date -u +%Y-%m-%dT%H:%M:%S.%6NZ)" "$1" "$2" >>"$logs/actor-$1.log"
 }
 
-# Per actor: the restart's due time (ms; empty when it runs or ended with
-# status 0), the next backoff (s), and whether it ended for good.
-declare -a restart_due_ms=() backoff_s=() ended=()
+# Per actor: the restart's due time (ms; empty when it runs or ended), and
+# whether it ended for good (status 0, or a status its unit never restarts).
+declare -a restart_due_ms=() ended=()
 supervise_actors() {
   local i status ran_s
   grasp_clock_ms
@@ -176,15 +193,18 @@ supervise_actors() {
       continue
     fi
     ran_s=$(((grasp_now_ms - grasp_actor_started_ms[i]) / 1000))
-    [ "$ran_s" -ge "$restart_reset_after_s" ] && backoff_s[i]=$restart_first_s
-    local wait_s="${backoff_s[i]:-$restart_first_s}"
-    restart_due_ms[i]=$((grasp_now_ms + wait_s * 1000))
-    backoff_s[i]=$((wait_s * 2 > restart_max_s ? restart_max_s : wait_s * 2))
-    log_restart "$i" "actor $i (pid ${grasp_actor_pid[i]}) exited with status $status after $ran_s s; restarting it in $wait_s s"
+    if grasp_status_in "$status" "$actor_no_restart_status"; then
+      ended[i]=1
+      log_restart "$i" "actor $i (pid ${grasp_actor_pid[i]}) exited with status $status (bad input) after $ran_s s; not restarting it (RestartPreventExitStatus=$actor_no_restart_status, grasp-actor@.service); see $logs/actor-$i.log"
+      continue
+    fi
+    restart_due_ms[i]=$((grasp_now_ms + actor_restart_s * 1000))
+    log_restart "$i" "actor $i (pid ${grasp_actor_pid[i]}) exited with status $status after $ran_s s; restarting it in $actor_restart_s s (RestartSec, grasp-actor@.service)"
   done
 }
 
-# The tunnel: started again 1 s after it ends with a status but 0.
+# The tunnel: started again after its unit's RestartSec when it ends with a
+# status but 0 and but its unit's RestartPreventExitStatus.
 tunnel_due_ms=""
 supervise_tunnel() {
   [ "$tunnel" = 1 ] || return 0
@@ -201,8 +221,13 @@ supervise_tunnel() {
   local status=0
   wait "$grasp_tunnel_pid" 2>/dev/null || status=$?
   if [ "$status" = 0 ]; then tunnel=0; return 0; fi
-  echo "$grasp_script: the tunnel (pid $grasp_tunnel_pid) exited with status $status; restarting it in 1 s (see $logs/tunnel.log)" >&2
-  tunnel_due_ms=$((grasp_now_ms + 1000))
+  if grasp_status_in "$status" "$tunnel_no_restart_status"; then
+    echo "$grasp_script: the tunnel (pid $grasp_tunnel_pid) exited with status $status (bad input); not restarting it (RestartPreventExitStatus, grasp-tunnel.service); see $logs/tunnel.log" >&2
+    tunnel=0
+    return 0
+  fi
+  echo "$grasp_script: the tunnel (pid $grasp_tunnel_pid) exited with status $status; restarting it in $tunnel_restart_s s (RestartSec, grasp-tunnel.service; see $logs/tunnel.log)" >&2
+  tunnel_due_ms=$((grasp_now_ms + tunnel_restart_s * 1000))
 }
 
 # actors_running: true while an actor of this host runs or is due to restart.
@@ -247,6 +272,5 @@ exec 3<&-
 if [ "$status" = 0 ] || [ "$status" = 130 ]; then
   grasp_wait_for 10 "${grasp_actor_pid[@]}" || echo "$grasp_script: stopping the actors the learner did not stop" >&2
 fi
-if [ -f "$run_dir/summary.json" ]; then cat "$run_dir/summary.json"; fi
 if [ "$status" != 0 ]; then echo "$grasp_script: the learner exited with status $status; see $logs/learner.log" >&2; fi
 exit "$status"

@@ -52,7 +52,6 @@ for ((i = 0; i < actors; i++)); do
   pids+=("${grasp_actor_pid[i]}") names+=("actor-$i")
 done
 
-iox_count() { (find /tmp/iceoryx2 -name "*${prefix}${run_id}_*" 2>/dev/null || true) | wc -l; }
 rss_kb() { awk '$1 == "VmRSS:" { print $2 }' "/proc/$1/status" 2>/dev/null || echo 0; }
 fd_count() { (ls "/proc/$1/fd" 2>/dev/null || true) | wc -l; }
 
@@ -63,7 +62,7 @@ end=$(awk -v s="$start" -v m="$minutes" 'BEGIN { printf "%.3f", s + m * 60 }')
 while awk -v e="$end" -v n="$(date +%s.%N)" 'BEGIN { exit !(n < e) }'; do
   sleep "$interval"
   t=$(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN { printf "%.1f", n - s }')
-  shm=$(grasp_shm_count) iox=$(iox_count)
+  shm=$(grasp_shm_count) iox=$(grasp_iox_count)
   for k in "${!pids[@]}"; do
     grasp_alive "${pids[$k]}" || { echo "soak FAILED: ${names[$k]} ended during the soak (see $logs)"; exit 1; }
     printf '%s\t%s\t%s\t%s\t%s\t%s\n' "$t" "${names[$k]}" "$(rss_kb "${pids[$k]}")" "$(fd_count "${pids[$k]}")" "$shm" "$iox" >>"$tsv"

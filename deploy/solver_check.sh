@@ -4,7 +4,10 @@
 # physics.solver_iterations replaced, for the scripted controller and the
 # committed policies (fast, robust),
 # beside physics_step_us at each count.
-# Prints one JSON line per (policy, solver iterations) on stdout.
+# Prints one JSON line per (policy, solver iterations) on stdout: the
+# config, the policy, the solver iterations, physics_step_us at that count
+# (`actor bench --value-of`) and, as "eval", `actor eval`'s own JSON result
+# (episodes, success_rate, mean_length, ends, ...).
 #
 #   deploy/solver_check.sh [ITERATIONS...]      (default: 1 2 4 8 16)
 #
@@ -17,7 +20,7 @@ counts=("$@")
 [ "${#counts[@]}" -gt 0 ] || counts=(1 2 4 8 16)
 episodes="${GRASP_SOLVER_CHECK_EPISODES:-200}"
 bin="${CARGO_TARGET_DIR:-target}/release"
-cargo build --release --quiet -p grasp-actor
+cargo build --release --quiet --locked --workspace --bin actor
 
 probes=(
   "assets/config/fast.toml scripted"
@@ -25,18 +28,13 @@ probes=(
   "assets/config/robust.toml assets/policies/robust.safetensors"
 )
 for n in "${counts[@]}"; do
-  step_us="$("$bin/actor" bench --config assets/config/fast.toml --seconds 2 --solver-iterations "$n" 2>/dev/null |
-    python3 -c 'import json, sys; print(next(json.loads(l)["value"] for l in sys.stdin if "physics_step_us" in l))')"
+  step_us="$("$bin/actor" bench --config assets/config/fast.toml --seconds 2 --solver-iterations "$n" \
+    --value-of physics_step_us 2>/dev/null)"
   for probe in "${probes[@]}"; do
     read -r config policy <<<"$probe"
-    "$bin/actor" eval --config "$config" --policy "$policy" --episodes "$episodes" --seed 7 --solver-iterations "$n" \
-      2>/dev/null | python3 -c '
-import json, sys
-config, policy, n, step_us = sys.argv[1:5]
-d = json.load(sys.stdin)
-print(json.dumps({"config": config, "policy": policy, "solver_iterations": int(n),
-                  "physics_step_us": float(step_us), "episodes": d["episodes"],
-                  "success_rate": d["success_rate"], "mean_length": d["mean_length"], "ends": d["ends"]}))
-' "$config" "$policy" "$n" "$step_us"
+    result="$("$bin/actor" eval --config "$config" --policy "$policy" --episodes "$episodes" --seed 7 \
+      --solver-iterations "$n" 2>/dev/null)"
+    printf '{"config": "%s", "policy": "%s", "solver_iterations": %s, "physics_step_us": %s, "eval": %s}\n' \
+      "$config" "$policy" "$n" "$step_us" "$result"
   done
 done

@@ -19,16 +19,24 @@
 # FILE and --host-b-run-id ID give host B another config (another protocol
 # fingerprint, say) or run id: its tunnel must then meet host A's in nothing.
 # --fault, once 2 of host B's batches were used: kill-tunnel = kill -9 of
-# host B's tunnel (run_local.sh starts it again after 1 s), link-down =
-# host B's veth down for 10 s. Then it waits until 2 more of host B's
-# batches were used after the fault (the remote actor rejoined), and stops
-# the learner with SIGTERM (exit 130); it checks that host A's actor
-# trained on meanwhile. Needs root,
-# `ip netns` and `unshare`; without them it exits 2 naming what is missing.
+# host B's tunnel (run_local.sh starts it again after 1 s; the script waits
+# until the new one says it runs), link-down = host B's veth down until the
+# learner trained 2 iterations on host A's batches alone (it gave up waiting
+# for host B's, tunnel.remote_actor_timeout_s). Then it waits until 2 more
+# of host B's batches were used after the fault (the remote actor
+# rejoined), and stops the learner with SIGTERM (exit 130); it checks that
+# host A's actor trained on meanwhile. Needs root, `ip netns` and
+# `unshare`; without them it exits 2 naming what is missing.
 #
-# Prints `key value` lines (the learner's exit status, both hosts', batches
-# per host from DIR/batches.jsonl, the remote batches' latency from the
-# actor's send to the learner's receive, verify-run's lines) and
+# The tunnels listen on the port of the config's tunnel.listen (its first
+# endpoint), on host A's veth address. Host B starts once host A's tunnel
+# says it runs (grasp-tunnel --ready-file).
+#
+# Prints `key value` lines (the learner's exit status, both hosts', the
+# tunnels' reports as host_a_tunnel_* and host_b_tunnel_*: link = connected,
+# no_shared_namespace or no_peer, refusal_cause, wake-ups; verify-run's
+# lines with --local-host host-a: batches per host, the remote batches'
+# latency from the actor's send to the learner's receive, policy lag) and
 # `two_hosts ok` last when every check held; else `two_hosts failed: ...`
 # and exit 1. Namespaces and processes are removed on every exit.
 set -euo pipefail
@@ -67,7 +75,7 @@ grasp_check_flags
 # What this needs, named when missing: never a silent pass.
 missing=()
 [ "$(id -u)" = 0 ] || missing+=("root (network and mount namespaces)")
-for tool in ip unshare mount hostname python3; do
+for tool in ip unshare mount hostname; do
   command -v "$tool" >/dev/null || missing+=("$tool")
 done
 if [ ${#missing[@]} -eq 0 ] && ! ip netns list >/dev/null 2>&1; then missing+=("ip netns"); fi
@@ -81,7 +89,9 @@ grasp_setup_run two-hosts
 ns_a="grasp-a-$$" ns_b="grasp-b-$$"
 veth_a="gva$$" veth_b="gvb$$"
 addr_a=10.77.0.1 addr_b=10.77.0.2
-port=7447
+# The port is the config's (tunnel.listen), on host A's veth address.
+listen_default="$(grasp_config_get tunnel.listen.0)"
+port="${listen_default##*:}"
 
 # Every exit: the hosts' launchers stopped (they stop their processes and
 # remove their files), whatever still runs in the namespaces killed, the
@@ -133,7 +143,10 @@ common=(--bin "$bin" --actors 1)
 common_a=("${common[@]}" --config "$config" --run-id "$run_id")
 common_b=("${common[@]}" --config "${config_b:-$config}" --run-id "${run_id_b:-$run_id}")
 [ ${#tunnel_args_b[@]} -gt 0 ] || tunnel_args_b=("${tunnel_args[@]}")
-flags_a=() flags_b=()
+failures_early=()  # found before the run ended
+ready_a="$logs/tunnel.ready" ready_b="$host_b_dir/logs/tunnel.ready"
+flags_a=(--tunnel-arg --ready-file --tunnel-arg "$ready_a")
+flags_b=(--tunnel-arg --ready-file --tunnel-arg "$ready_b")
 for arg in "${tunnel_args[@]}"; do flags_a+=(--tunnel-arg "$arg"); done
 for arg in "${tunnel_args_b[@]}"; do flags_b+=(--tunnel-arg "$arg"); done
 learner_flags=(--iterations "$iterations")
@@ -145,38 +158,31 @@ echo "$grasp_script: run $run_id: host-a ($ns_a, $addr_a: learner, actor 0, tunn
 on_host "$ns_a" host-a "$logs/host-a.out" bash "$repo/deploy/run_local.sh" "${common_a[@]}" "${flags_a[@]}" "${learner_flags[@]}" \
   --run-dir "$run_dir" --first-actor 0 --listen "$endpoint"
 pid_a=$!
+
+# wait_ready FILE SECONDS PID: true once the tunnel wrote its --ready-file
+# FILE, false after SECONDS or when PID (its host's launcher) ended.
+wait_ready() {
+  local t
+  for ((t = 0; t < $2 * 10; t++)); do
+    [ -s "$1" ] && return 0
+    grasp_alive "$3" || return 1
+    sleep 0.1
+  done
+  return 1
+}
+
 # Host B once host A's tunnel listens (B's would retry, but 1-4 s apart).
-for ((t = 0; t < 300; t++)); do
-  grep -qs '"message":"tunnel started"' "$logs/tunnel.log" && break
-  grasp_alive "$pid_a" || break
-  sleep 0.1
-done
+wait_ready "$ready_a" 60 "$pid_a" || failures_early+=("host-a's tunnel did not start within 60 s; see $logs/tunnel.log")
 on_host "$ns_b" host-b "$logs/host-b.out" bash "$repo/deploy/run_local.sh" "${common_b[@]}" "${flags_b[@]}" \
   --run-dir "$host_b_dir" --first-actor 1 --connect "$endpoint"
 pid_b=$!
 
-# batches_since ITERATION [UNTIL]: `host count` lines of the batches used
-# after ITERATION (up to UNTIL), and `last N`, the last iteration recorded.
+# batches_since ITERATION [UNTIL]: while the run goes on, `host count` lines
+# of the batches the learner used after ITERATION (up to UNTIL), `alone
+# N`, the iterations after ITERATION trained on host-a's batches only, and
+# `last N`, the last iteration the learner recorded (its batches.jsonl).
 batches_since() {
-  python3 - "$run_dir/batches.jsonl" "$1" "${2:-}" <<'EOF'
-import json, os, sys
-path, since = sys.argv[1], int(sys.argv[2])
-until = int(sys.argv[3]) if sys.argv[3] else None
-counts, last = {}, 0
-if os.path.exists(path):
-    for line in open(path):
-        try:
-            record = json.loads(line)
-        except ValueError:
-            continue  # a line being written
-        last = max(last, record["iteration"])
-        if record["iteration"] > since and (until is None or record["iteration"] <= until):
-            for b in record["batches"]:
-                counts[b.get("host", "")] = counts.get(b.get("host", ""), 0) + 1
-print("last", last)
-for host in ("host-a", "host-b"):
-    print(host, counts.get(host, 0))
-EOF
+  "$bin/learner" batches-by-host --run-dir "$run_dir" --local-host host-a --since "$1" ${2:+--until "$2"}
 }
 
 # wait_for_batches SINCE HOST N: waits (watchdog --timeout) until N of HOST's
@@ -201,15 +207,19 @@ if [ -n "$fault" ]; then
   wait_for_batches 0 host-b 2 || fault_ok=0
   fault_from="$seen_last"
   if [ "$fault" = kill-tunnel ]; then
+    rm -f "$ready_b"  # the tunnel started again writes it anew
     for pid in $(ip netns pids "$ns_b"); do
       if [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = grasp-tunnel ]; then
         kill -KILL "$pid" && grasp_report fault_killed_tunnel_pid "$pid"
       fi
     done
-    sleep 3  # down, cleaned up by host B's actor, started again after 1 s
+    # Host B's run_local.sh starts it again after 1 s.
+    wait_ready "$ready_b" 60 "$pid_b" || failures_early+=("host-b's tunnel was not started again within 60 s")
   else
     ip -n "$ns_b" link set "$veth_b" down
-    sleep 10
+    # Down until the learner gave up waiting for host B's share and
+    # trained 2 iterations on host A's batches alone.
+    wait_for_batches "$fault_from" alone 2 || failures_early+=("the learner did not train on without host-b")
     ip -n "$ns_b" link set "$veth_b" up
   fi
   wait_for_batches "$fault_from" host-a 0 || true  # sets seen_last: now
@@ -227,7 +237,7 @@ if [ -n "$fault" ]; then
   else
     grasp_report remote_batches_after_fault 0
   fi
-  [ "$fault_ok" = 1 ] || failures_early="no batch of host-b's before the fault"
+  [ "$fault_ok" = 1 ] || failures_early+=("no batch of host-b's before the fault")
   kill -TERM "$pid_a" 2>/dev/null || true
 fi
 
@@ -249,10 +259,11 @@ status_b=timeout
 if grasp_wait_for "$host_b_wait_s" "$pid_b"; then
   status_b=0
   wait "$pid_b" || status_b=$?
+else
+  grasp_stop_pids "$pid_b"  # its tunnel then writes its report
 fi
 
-failures=()
-[ -z "${failures_early:-}" ] || failures+=("$failures_early")
+failures=("${failures_early[@]}")
 grasp_report host_a_exit_status "$status_a"
 grasp_report host_b_exit_status "$status_b"
 expected_a=0
@@ -269,61 +280,23 @@ if [ -n "$fault" ]; then
 fi
 [ "$status_b" = 0 ] || failures+=("host-b exit status $status_b; see $logs/host-b.out")
 
-# Batches per host, the remote ones' latency and the learner's log, read with json.
-if [ -s "$run_dir/batches.jsonl" ]; then
-  python3 - "$run_dir/batches.jsonl" "$logs/learner.log" >"$logs/batches.out" <<'EOF'
-import json, os, statistics, sys
-batches = [b for line in open(sys.argv[1]) if line.strip() for b in json.loads(line)["batches"]]
-by_host = {}
-for b in batches:
-    by_host.setdefault(b.get("host", ""), []).append(b)
-def p50(host):
-    lat = [b["latency_ms"] for b in by_host.get(host, [])]
-    return f"{statistics.median(lat):.2f}" if lat else "none"
-print("local_batches", len(by_host.get("host-a", [])))
-print("remote_batches", len(by_host.get("host-b", [])))
-print("other_host_batches", sum(len(v) for h, v in by_host.items() if h not in ("host-a", "host-b")))
-print("remote_actor_ids", ",".join(sorted({str(b["actor_id"]) for b in by_host.get("host-b", [])})) or "none")
-print("local_batch_latency_ms_p50", p50("host-a"))
-print("remote_batch_latency_ms_p50", p50("host-b"))
-# Each host's samples and their policy lag (batches.jsonl's per-iteration "hosts").
-lag = {}
-for line in open(sys.argv[1]):
-    if line.strip():
-        for host, h in json.loads(line).get("hosts", {}).items():
-            s = lag.setdefault(host, [0, 0.0, 0])
-            s[0] += h["samples"]; s[1] += h["policy_lag_mean"] * h["samples"]; s[2] = max(s[2], h["policy_lag_max"])
-for key, host in (("local", "host-a"), ("remote", "host-b")):
-    samples, lag_sum, lag_max = lag.get(host, [0, 0.0, 0])
-    print(f"{key}_policy_lag_mean", f"{lag_sum / samples:.2f}" if samples else "none")
-    print(f"{key}_policy_lag_max", lag_max if samples else "none")
-named = set()
-for line in open(sys.argv[2]):
-    try:
-        record = json.loads(line)
-    except ValueError:
-        continue
-    if record.get("message") == "batches from this actor's host":
-        named.add(f'{record.get("actor_id")}@{record.get("host")}')
-print("learner_log_hosts", ",".join(sorted(named)) or "none")
-summary = os.path.join(os.path.dirname(sys.argv[1]), "summary.json")
-if os.path.exists(summary):
-    transport = json.load(open(summary)).get("transport", {})
-    for key in ("batches_stale", "shares_reassigned", "collect_retries"):
-        print(key, transport.get(key, "none"))
-EOF
-  grasp_report_lines <"$logs/batches.out"
-else
-  failures+=("no $run_dir/batches.jsonl")
-fi
-[ "${grasp_result[local_batches]:-0}" -gt 0 ] || failures+=("no batch from host-a's actor was used")
-[ "${grasp_result[remote_batches]:-0}" -gt 0 ] || failures+=("no batch from host-b's actor was used")
-[ "${grasp_result[other_host_batches]:-1}" = 0 ] || failures+=("batches that name neither host")
-[ "${grasp_result[remote_actor_ids]:-}" = 1 ] || failures+=("host-b's batches name actor(s) ${grasp_result[remote_actor_ids]:-none}, not 1")
-[ "${grasp_result[learner_log_hosts]:-}" = "0@host-a,1@host-b" ] ||
-  failures+=("the learner's log names ${grasp_result[learner_log_hosts]:-no host}, not 0@host-a,1@host-b")
+# Each host's tunnel report (`key value` lines; a restarted tunnel appends
+# its own, read later, so the last report's values stand).
+for host in a b; do
+  dir="$run_dir"
+  [ "$host" = b ] && dir="$host_b_dir"
+  if [ -s "$dir/logs/tunnel.report" ]; then
+    sed "s/^/host_${host}_tunnel_/" "$dir/logs/tunnel.report" >"$logs/tunnel-$host.out"
+    grasp_report_lines <"$logs/tunnel-$host.out"
+  else
+    grasp_report "host_${host}_tunnel_link" none
+  fi
+done
+[ "${grasp_result[host_b_tunnel_link]:-}" = connected ] ||
+  failures+=("host-b's tunnel never reached host-a's: link ${grasp_result[host_b_tunnel_link]:-none}, cause ${grasp_result[host_b_tunnel_refusal_cause]:-none}")
 
-if grasp_verify_run >"$logs/verify-run.out"; then
+# Batches per host, their latency and policy lag: verify-run's lines.
+if grasp_verify_run --local-host host-a >"$logs/verify-run.out"; then
   grasp_report_lines <"$logs/verify-run.out"
   grasp_report verify_run ok
 else
@@ -331,6 +304,15 @@ else
   grasp_report verify_run failed
   failures+=("verify-run failed")
 fi
+[ "${grasp_result[local_batches]:-0}" -gt 0 ] || failures+=("no batch from host-a's actor was used")
+[ "${grasp_result[remote_batches]:-0}" -gt 0 ] || failures+=("no batch from host-b's actor was used")
+[ "${grasp_result[remote_batches]:-0}" = 0 ] || [ "${grasp_result[remote_hosts]:-}" = host-b ] ||
+  failures+=("batches of other hosts than host-b: ${grasp_result[remote_hosts]:-}")
+[ "${grasp_result[unnamed_host_batches]:-1}" = 0 ] || failures+=("batches that name no host")
+[ "${grasp_result[remote_batches]:-0}" = 0 ] || [ "${grasp_result[remote_actor_ids]:-}" = 1 ] ||
+  failures+=("host-b's batches name actor(s) ${grasp_result[remote_actor_ids]:-none}, not 1")
+[ "${grasp_result[remote_batches]:-0}" = 0 ] || [ "${grasp_result[actor_hosts]:-}" = "0@host-a,1@host-b" ] ||
+  failures+=("the batches name ${grasp_result[actor_hosts]:-no actor}, not 0@host-a,1@host-b")
 [ "${grasp_result[stop_reason]:-}" != "" ] || failures+=("no stop_reason: the run did not end")
 
 two_hosts_cleanup
