@@ -8,6 +8,9 @@ use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
 
 use grasp_protocol::config::Config;
+use grasp_protocol::transport::namespace::{run_prefix, RunFiles};
+use grasp_protocol::transport::RunId;
+use grasp_protocol::run_dir::RunDir;
 
 /// The repository's root folder.
 pub fn repo_root() -> PathBuf {
@@ -457,24 +460,19 @@ pub fn clock_ticks_per_s() -> f64 {
 }
 
 /// The start of the names of run `run`'s iceoryx2 files (in `/dev/shm`
-/// and `/tmp/iceoryx2`): `config`'s `transport.iceoryx2_prefix`, the run id, `_`.
+/// and `/tmp/iceoryx2`), by the protocol's own rule
+/// (`grasp_protocol::transport::namespace::run_prefix`).
 pub fn run_file_prefix(config: &Path, run: &str) -> String {
-    let prefix = Config::load(config).expect("the test config loads").transport.iceoryx2_prefix;
-    format!("{prefix}{run}_")
+    let config = Config::load(config).expect("the test config loads");
+    run_prefix(&config.transport, &RunId::new(run).expect("a valid run id"))
 }
 
-/// The names of the files of run `run` in `/dev/shm`: those starting with
-/// `config`'s `transport.iceoryx2_prefix` and the run id.
+/// The names of the files of run `run` in `/dev/shm`, as the protocol
+/// lists them ([`RunFiles`]).
 pub fn run_shm_files(config: &Path, run: &str) -> Vec<String> {
-    let start = run_file_prefix(config, run);
-    std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.filter_map(Result::ok)
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with(&start))
-                .collect()
-        })
-        .unwrap_or_default()
+    let config = Config::load(config).expect("the test config loads");
+    let files = RunFiles::of(&config.transport, &RunId::new(run).expect("a valid run id"));
+    files.shared_memory.iter().filter_map(|p| Some(p.file_name()?.to_string_lossy().into_owned())).collect()
 }
 
 /// Panics if run `run` left files in `/dev/shm` (the last process of a run
@@ -532,7 +530,7 @@ pub fn iterations_done(stdout: &str) -> u64 {
 
 /// Lines of `run_dir`'s `metrics.jsonl`: the complete iterations recorded so far.
 pub fn recorded_iterations(run_dir: &Path) -> u64 {
-    std::fs::read_to_string(run_dir.join("metrics.jsonl")).map_or(0, |t| t.lines().count() as u64)
+    std::fs::read_to_string(RunDir::new(&run_dir).metrics()).map_or(0, |t| t.lines().count() as u64)
 }
 
 /// `learner verify-run` on `run_dir`: its `key value` lines, or a panic with its message.

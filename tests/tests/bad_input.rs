@@ -7,6 +7,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use grasp_tests::{binary, run_with_watchdog, tiny_training_config, unique_run_id, ConfigEdit};
+use grasp_protocol::run_dir::RunDir;
 
 const LIMIT: Duration = Duration::from_secs(60);
 
@@ -100,7 +101,7 @@ fn a_bad_config_or_command_line_exits_2_naming_the_key() {
         assert_eq!(code, Some(2), "{binary_name} {args:?}: exit status 2\n{stderr}");
         assert!(stderr.contains(needle), "{binary_name} {args:?}: the message names {needle}:\n{stderr}");
     }
-    assert!(!Path::new(run_dir).join("metrics.jsonl").exists(), "nothing started");
+    assert!(!RunDir::new(Path::new(run_dir)).metrics().exists(), "nothing started");
 }
 
 /// `[randomisation]` ranges that the robot cannot serve (cuboids wider than

@@ -71,8 +71,9 @@ fn chaos_short_kills_actors_and_the_learner_and_the_run_holds_together() {
     assert_eq!(number("actors_alive_while_learner_dead"), actors, "the actors waited for the dead learner");
     assert!(number("waiting_actor_cpu_percent_max") < 50.0, "waiting actors do not spin");
     assert!(number("actors_rejoined_resumed_learner") >= 1.0, "an actor rejoined the resumed learner");
-    if number("rejoin_count") > 0.0 {
-        assert!(number("rejoin_ms_max") >= number("rejoin_ms_mean") && number("rejoin_ms_mean") > 0.0);
-    }
+    // Actors were killed and restarted while the learner ran: at least one
+    // restarted process got weights, and how soon is a measured time.
+    assert!(number("rejoin_count") >= 1.0, "a restarted actor got the newest weights");
+    assert!(number("rejoin_ms_mean") > 0.0 && number("rejoin_ms_max").is_finite(), "rejoin times are measured");
     assert_eq!(number("shm_files_left"), 0.0, "nothing of the run is left in /dev/shm");
 }

@@ -15,6 +15,7 @@ use grasp_tests::{
     start_learner, tiny_training_config, unique_run_id, verify_run, LoggedProcess,
 };
 use serde_json::Value;
+use grasp_protocol::run_dir::RunDir;
 
 const LIMIT: Duration = Duration::from_secs(240);
 
@@ -125,7 +126,7 @@ fn sigterm_to_the_learner_writes_a_final_checkpoint_stops_the_actors_and_leaves_
     let n = recorded_iterations(&run_dir);
     let final_checkpoint = run_dir.join(format!("checkpoints/iteration-{n:08}.json"));
     assert!(final_checkpoint.exists(), "the final checkpoint at iteration {n} was written");
-    let summary: Value = serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap()).unwrap();
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(RunDir::new(&run_dir).summary()).unwrap()).unwrap();
     assert_eq!(summary["stop_reason"], "interrupted");
     assert_stopped(&mut actor, "actor 0");
     assert_no_shared_memory(&config, &run);

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use grasp_protocol::config::Config;
 use grasp_protocol::transport::cleanup::node_census;
-use grasp_protocol::transport::node::iceoryx2_config;
+use grasp_protocol::transport::namespace::iceoryx2_config;
 use grasp_protocol::transport::{LearnerPort, NormaliserStats, RunId};
 use grasp_tests::{ipc_peer, run_shm_files, unique_run_id, write_test_config, JsonPeer};
 

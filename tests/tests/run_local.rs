@@ -1,6 +1,8 @@
 //! `deploy/run_local.sh` with real processes (the debug binaries, `--bin`):
-//! it restarts a `kill -9`ed actor with a growing backoff and the run
-//! finishes; when the script itself is `kill -9`ed, the learner and actors
+//! it restarts a `kill -9`ed actor after its systemd unit's `RestartSec`
+//! and the run finishes, never restarts an actor that exited with its
+//! unit's `RestartPreventExitStatus` (bad input), and refuses more actors
+//! than `transport.max_actors` before anything starts; when the script itself is `kill -9`ed, the learner and actors
 //! follow it (`--exit-with-parent`): they stop cleanly within seconds and
 //! leave no shared memory. Each test has its own folder and run id;
 //! watchdogs, no timing assertions (the measured times are printed).
@@ -13,6 +15,7 @@ use grasp_tests::{
     assert_no_shared_memory, binary, recorded_iterations, repo_root, tiny_training_config, verify_run, LoggedProcess,
 };
 use serde_json::Value;
+use grasp_protocol::run_dir::RunDir;
 
 const LIMIT: Duration = Duration::from_secs(240);
 
@@ -97,11 +100,20 @@ fn json_lines(path: &PathBuf) -> Vec<Value> {
     text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect()
 }
 
+/// `KEY=`'s value in `deploy/systemd/UNIT`: the launcher's restart policy has its one owner there.
+fn unit_setting(unit: &str, key: &str) -> String {
+    let text = std::fs::read_to_string(repo_root().join("deploy/systemd").join(unit)).expect("the unit file");
+    let prefix = format!("{key}=");
+    text.lines().filter_map(|l| l.strip_prefix(&prefix)).last().unwrap_or_else(|| panic!("{unit}: no {key}=")).to_owned()
+}
+
 #[test]
-fn run_local_restarts_a_killed_actor_with_a_growing_backoff_and_the_run_finishes() {
+fn run_local_restarts_a_killed_actor_after_its_units_restart_sec_and_the_run_finishes() {
+    let restart_sec = unit_setting("grasp-actor@.service", "RestartSec");
+    let restarting = format!("restarting it in {restart_sec} s (RestartSec, grasp-actor@.service)");
     let dir = tempfile::tempdir().unwrap();
-    // Long enough that the run outlasts both backoffs (1 s, then 2 s): the
-    // live actor carries the dead one's share meanwhile, so it goes on fast.
+    // Long enough that the run outlasts both restarts: the live actor
+    // carries the dead one's share meanwhile, so it goes on fast.
     let config = tiny_training_config(
         dir.path(),
         &[
@@ -117,12 +129,12 @@ fn run_local_restarts_a_killed_actor_with_a_growing_backoff_and_the_run_finishes
     let learner = child_running(&script, "learner", None).expect("the learner runs");
     let run_id = flag(&command_line(learner).unwrap(), "--run-id").expect("the learner has --run-id").to_owned();
 
-    // kill -9: restarted after 1 s.
+    // kill -9: restarted after the unit's RestartSec.
     kill9(first);
     let restarted = format!("actor 0 (pid {first}) exited with status 137 after");
     wait_until(&mut script, LIMIT, "the first restart", |s| s.stderr().contains("actor 0 restarted"));
     assert!(script.stderr().contains(&restarted), "{}", script.stderr());
-    assert!(script.stderr().contains("restarting it in 1 s"), "{}", script.stderr());
+    assert!(script.stderr().contains(&restarting), "{}", script.stderr());
     // The script logs the restart once it forked; the new process may not have exec'd yet.
     let mut second = None;
     wait_until(&mut script, LIMIT, "the restarted actor 0 running", |s| {
@@ -131,11 +143,11 @@ fn run_local_restarts_a_killed_actor_with_a_growing_backoff_and_the_run_finishes
     });
     let second = second.expect("found above");
 
-    // Killed again at once (it ran far less than 60 s): the backoff doubles.
+    // Killed again at once: the same delay (systemd's RestartSec has no backoff).
     kill9(second);
     wait_until(&mut script, LIMIT, "the second restart", |s| s.stderr().matches("actor 0 restarted").count() >= 2);
     assert!(script.stderr().contains(&format!("actor 0 (pid {second}) exited with status 137")));
-    assert!(script.stderr().contains("restarting it in 2 s"), "{}", script.stderr());
+    assert_eq!(script.stderr().matches(&restarting).count(), 2, "{}", script.stderr());
 
     assert_eq!(script.wait(LIMIT), Some(0), "the run finishes\n{}", script.stderr());
     eprintln!("run_local.sh stderr:\n{}", script.stderr());
@@ -176,7 +188,7 @@ fn when_run_local_is_killed_its_learner_and_actors_stop_cleanly_within_seconds()
     eprintln!("after_launcher_kill_all_stopped_s {:.2}", killed.elapsed().as_secs_f64());
 
     // A clean stop: the learner's SIGTERM path (final checkpoint, summary), the actors' reports.
-    let summary: Value = serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap()).unwrap();
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(RunDir::new(&run_dir).summary()).unwrap()).unwrap();
     assert_eq!(summary["stop_reason"], "interrupted", "{summary}");
     let n = recorded_iterations(&run_dir);
     assert!(run_dir.join(format!("checkpoints/iteration-{n:08}.json")).exists(), "the final checkpoint at {n}");
@@ -189,4 +201,81 @@ fn when_run_local_is_killed_its_learner_and_actors_stop_cleanly_within_seconds()
         );
     }
     assert_no_shared_memory(&config, &run_id);
+}
+
+/// A folder of stand-ins for the binaries: `learner train` "trains" for
+/// `train_s` seconds, every other learner command is the real one's; `actor`
+/// exits with status `actor_status` at once, as an actor given bad input does.
+fn stand_in_binaries(dir: &Path, train_s: u32, actor_status: i32) -> PathBuf {
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let real_learner = binary("learner");
+    let write = |name: &str, body: String| {
+        let path = bin.join(name);
+        std::fs::write(&path, body).unwrap();
+        std::fs::set_permissions(&path, std::os::unix::fs::PermissionsExt::from_mode(0o700)).unwrap();
+    };
+    write(
+        "learner",
+        format!(
+            "#!/usr/bin/env bash\ncase \" $* \" in *\" train \"*) sleep {train_s} ;; *) exec {} \"$@\" ;; esac\n",
+            real_learner.display(),
+        ),
+    );
+    write("actor", format!("#!/usr/bin/env bash\necho \"actor: bad input (stand-in)\" >&2\nexit {actor_status}\n"));
+    bin
+}
+
+#[test]
+fn an_actor_that_exits_with_bad_input_is_not_restarted() {
+    let no_restart = unit_setting("grasp-actor@.service", "RestartPreventExitStatus");
+    assert_eq!(no_restart, "2", "the units never restart bad input");
+    let dir = tempfile::tempdir().unwrap();
+    let config = tiny_training_config(dir.path(), &[]);
+    let bin = stand_in_binaries(dir.path(), 4, 2);
+    let out = grasp_tests::run_with_watchdog(
+        Command::new("bash")
+            .arg(repo_root().join("deploy/run_local.sh"))
+            .arg("--bin")
+            .arg(&bin)
+            .args(["--actors", "2", "--config"])
+            .arg(&config)
+            .arg("--run-dir")
+            .arg(dir.path().join("run")),
+        LIMIT,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "the learner's status\n{stderr}");
+    for id in 0..2 {
+        assert!(
+            stderr.contains(&format!("actor {id} (pid ")) && stderr.contains("exited with status 2 (bad input)"),
+            "{stderr}"
+        );
+        assert!(!stderr.contains(&format!("actor {id} restarted")), "restarted an actor with bad input:\n{stderr}");
+    }
+    assert_eq!(stderr.matches("not restarting it (RestartPreventExitStatus=2, grasp-actor@.service)").count(), 2);
+}
+
+#[test]
+fn more_actors_than_transport_max_actors_are_refused_before_anything_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = tiny_training_config(dir.path(), &[("transport.max_actors", "8")]);
+    // Stand-ins that would show any start: the learner "trains" a minute.
+    let bin = stand_in_binaries(dir.path(), 60, 1);
+    let out = grasp_tests::run_with_watchdog(
+        Command::new("bash")
+            .arg(repo_root().join("deploy/run_local.sh"))
+            .arg("--bin")
+            .arg(&bin)
+            .args(["--actors", "50", "--config"])
+            .arg(&config)
+            .arg("--run-dir")
+            .arg(dir.path().join("run")),
+        Duration::from_secs(30),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--actors 50") && stderr.contains("transport.max_actors = 8"), "{stderr}");
+    assert!(!dir.path().join("run/logs/learner.log").exists(), "nothing started: {stderr}");
+    assert!(!dir.path().join("run/logs/actor-0.log").exists(), "nothing started: {stderr}");
 }

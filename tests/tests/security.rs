@@ -9,6 +9,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use grasp_tests::{iterations_done, run_file_prefix, start_actor, start_learner, tiny_training_config, unique_run_id};
+use grasp_protocol::run_dir::RunDir;
 
 const LIMIT: Duration = Duration::from_secs(240);
 
@@ -110,5 +111,5 @@ fn a_runs_files_are_owner_only_and_no_process_opens_a_network_socket() {
     // Every file of the run directory: checkpoints, metrics, batches, plots, summary.
     let bad = open_to_others(&run_dir, &|_| true);
     assert!(bad.is_empty(), "run files open to others: {bad:?}");
-    assert!(run_dir.join("summary.json").exists() && run_dir.join("checkpoints").exists());
+    assert!(RunDir::new(&run_dir).summary().exists() && RunDir::new(&run_dir).checkpoints().exists());
 }

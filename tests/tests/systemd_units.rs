@@ -93,14 +93,26 @@ fn the_units_run_as_an_unprivileged_user_with_owner_only_files_and_open_no_socke
         assert!(get("ExecStart").is_some_and(|e| !e.contains("sudo")), "{name}");
         assert!(!text.contains("ListenStream") && !text.contains("ListenDatagram"), "{name}: no socket");
     }
-    // The tunnel listens only where its arguments say (loopback in the example).
+    // The tunnel listens only where its arguments say; in the example none,
+    // so the config's tunnel.listen, which is loopback in the presets.
     let tunnel = std::fs::read_to_string(source.join("grasp-tunnel.service")).unwrap();
     assert!(service_settings(&tunnel).iter().any(|(k, v)| k == "ExecStart" && v.contains("$GRASP_TUNNEL_ARGS")));
     let env = std::fs::read_to_string(source.join("grasp.env.example")).unwrap();
-    assert!(env.contains("GRASP_TUNNEL_ARGS=--listen tcp/127.0.0.1:7447"), "{env}");
+    assert!(env.lines().any(|l| l == "GRASP_TUNNEL_ARGS="), "{env}");
+    for preset in ["fast", "report", "robust"] {
+        let path = repo_root().join(format!("assets/config/{preset}.toml"));
+        let config = grasp_protocol::config::Config::load(&path).unwrap();
+        assert!(config.tunnel.listen.iter().all(|e| e.contains("/127.0.0.1:")), "{preset}: {:?}", config.tunnel.listen);
+    }
     // The crash policy: restarted on failure (a kill -9, exit 3), the learner with --resume-if-present.
     let learner = std::fs::read_to_string(source.join("grasp-learner.service")).unwrap();
     let settings = service_settings(&learner);
     assert!(settings.iter().any(|(k, v)| k == "Restart" && v == "on-failure"));
     assert!(settings.iter().any(|(k, v)| k == "ExecStart" && v.contains("--resume-if-present")));
+    // Bad input (exit 2) is never restarted, by any unit (deploy/run_local.sh reads the same settings).
+    for unit in ["grasp-learner.service", "grasp-actor@.service", "grasp-tunnel.service"] {
+        let settings = service_settings(&std::fs::read_to_string(source.join(unit)).unwrap());
+        assert!(settings.iter().any(|(k, v)| k == "RestartPreventExitStatus" && v == "2"), "{unit}: {settings:?}");
+        assert!(settings.iter().any(|(k, v)| k == "RestartSec" && v.parse::<u32>().is_ok()), "{unit}: {settings:?}");
+    }
 }

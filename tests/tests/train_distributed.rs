@@ -10,10 +10,13 @@ use std::time::Duration;
 
 use grasp_protocol::evaluation::EvaluationRequest;
 use grasp_protocol::seeds::SeedSet;
+use grasp_protocol::transport::namespace::RunEndMark;
+use grasp_protocol::transport::RunId;
 use grasp_tests::{
     assert_no_shared_memory, binary, run_with_watchdog, tiny_training_config, unique_run_id, wait_with_watchdog,
 };
 use serde_json::Value;
+use grasp_protocol::run_dir::RunDir;
 
 const LIMIT: Duration = Duration::from_secs(240);
 
@@ -64,7 +67,7 @@ fn finish(name: &str, child: Child) -> Vec<Value> {
 }
 
 fn summary(run_dir: &Path) -> Value {
-    let text = std::fs::read_to_string(run_dir.join("summary.json")).expect("summary.json was written");
+    let text = std::fs::read_to_string(RunDir::new(&run_dir).summary()).expect("summary.json was written");
     serde_json::from_str(&text).expect("summary.json is JSON")
 }
 
@@ -138,13 +141,13 @@ fn two_actors_train_to_the_end_raise_the_return_and_advance_the_policy_version()
         assert!(report["batches"].as_u64().unwrap() > 0, "actor {i} delivered batches: {report}");
         assert!(report["eval_episodes"].as_u64().unwrap() > 0, "actor {i} evaluated: {report}");
     }
-    let evaluations = std::fs::read_to_string(run_dir.join("evaluations.jsonl")).unwrap();
+    let evaluations = std::fs::read_to_string(RunDir::new(&run_dir).evaluations()).unwrap();
     assert_eq!(evaluations.lines().count(), 12, "an evaluation every 2 iterations");
-    assert!(run_dir.join("metrics.jsonl").exists() && run_dir.join("checkpoints").exists());
+    assert!(RunDir::new(&run_dir).metrics().exists() && RunDir::new(&run_dir).checkpoints().exists());
     // plots/final.gif: the final evaluation's first episode drawn by one
     // actor, 480 × 360 (report.toml's [render]), its start and one frame per
     // control step of a 2 s episode at most, the last held.
-    let gif = std::fs::read(run_dir.join("plots/final.gif")).expect("plots/final.gif was written");
+    let gif = std::fs::read(RunDir::new(&run_dir).final_animation()).expect("plots/final.gif was written");
     let ((w, h), delays) = decode_gif(&gif);
     assert_eq!((w, h), (480, 360));
     assert!((2..=41).contains(&delays.len()), "{} frames", delays.len());
@@ -229,6 +232,61 @@ fn an_actor_started_late_joins_the_run() {
     assert_no_shared_memory(&config, &run);
 }
 
+/// Regression (issue 20): an actor that joins after the learner's stop (a
+/// restart once the run has ended) learns that the run ended from its end
+/// mark and exits 0 at once, instead of waiting
+/// `training.learner_gone_timeout_s` for a learner that will not come and
+/// exiting 3 (which a supervisor would restart for ever). The timeout is an
+/// hour here: only the mark can end the late actor within the watchdog.
+#[test]
+fn an_actor_that_joins_after_the_learners_stop_learns_that_the_run_ended() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = tiny_training_config(
+        dir.path(),
+        &[("ppo.total_iterations", "2"), ("training.learner_gone_timeout_s", "3600.0")],
+    );
+    let run = unique_run_id("ended");
+    let run_dir = dir.path().join("run");
+    let l = learner(&config, &run, &run_dir);
+    let a0 = actor(&config, &run, 0);
+    finish("learner", l);
+    assert_eq!(finish("actor 0", a0).last().expect("actor 0 reports")["end"], "stopped");
+    // The learner has exited: nobody is left to send the stop again.
+    let late = finish("actor 1, after the stop", actor(&config, &run, 1));
+    let report = late.last().expect("the late actor prints its report");
+    assert_eq!(report["end"], "run_ended", "the late actor saw the run's end mark: {report}");
+    let transport = grasp_protocol::config::Config::load(&config).expect("the test config loads").transport;
+    let mark = RunEndMark::of(&transport, &RunId::new(&run).unwrap());
+    assert!(mark.is_set(), "the stopped run's mark is at {}", mark.path().display());
+    assert_eq!(report["batches"], 0, "it collected nothing for a learner that is gone: {report}");
+    assert_no_shared_memory(&config, &run);
+    // A learner that serves the run again clears the mark: a fresh actor then waits for it, not for the mark.
+    let resumed = Command::new(binary("learner"))
+        .args(["train", "--progress", "json", "--resume", "--iterations", "3", "--run-id", &run, "--config"])
+        .arg(&config)
+        .arg("--run-dir")
+        .arg(&run_dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the learner starts again");
+    let watchdog = std::time::Instant::now() + LIMIT;
+    while mark.is_set() {
+        assert!(
+            std::time::Instant::now() < watchdog,
+            "watchdog: the resumed learner never cleared {}",
+            mark.path().display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let a2 = actor(&config, &run, 2);
+    finish("resumed learner", resumed);
+    let report = finish("actor 2", a2).last().cloned().expect("actor 2 reports");
+    assert_eq!(report["end"], "stopped", "with a learner back the mark is gone: {report}");
+    assert!(report["batches"].as_u64().unwrap() > 0, "actor 2 trained the resumed run: {report}");
+    mark.clear().unwrap();
+}
+
 /// An animation that cannot reach the learner (larger than
 /// `transport.max_render_bytes`) leaves the run as it was: it ends normally,
 /// with a warning naming plots/final.gif, after `training.render_timeout_s`.
@@ -247,7 +305,7 @@ fn a_run_without_its_animation_still_ends_normally_and_says_what_is_missing() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "the learner ends normally: {stderr}");
     assert!(stderr.contains("plots/final.gif") && stderr.contains("render_timeout_s"), "{stderr}");
-    assert!(!run_dir.join("plots/final.gif").exists());
+    assert!(!RunDir::new(&run_dir).final_animation().exists());
     assert_eq!(summary(&run_dir)["stop_reason"], "max_iterations");
     let actor_out = wait_with_watchdog(a, LIMIT);
     let actor_err = String::from_utf8_lossy(&actor_out.stderr);
@@ -284,8 +342,8 @@ fn run_with(dir: &Path, name: &str, overrides: &[(&str, &str)]) -> (Vec<Value>, 
     let a = actor(&config, &run, 0);
     finish("learner", l);
     finish("actor", a);
-    let read = |file: &str, drop: &str| -> Vec<Value> {
-        std::fs::read_to_string(run_dir.join(file))
+    let read = |file: std::path::PathBuf, drop: &str| -> Vec<Value> {
+        std::fs::read_to_string(file)
             .unwrap()
             .lines()
             .map(|l| {
@@ -295,7 +353,7 @@ fn run_with(dir: &Path, name: &str, overrides: &[(&str, &str)]) -> (Vec<Value>, 
             })
             .collect()
     };
-    (read("metrics.jsonl", "time"), read("evaluations.jsonl", "wall_s"), summary(&run_dir))
+    (read(RunDir::new(&run_dir).metrics(), "time"), read(RunDir::new(&run_dir).evaluations(), "wall_s"), summary(&run_dir))
 }
 
 #[test]
@@ -381,7 +439,7 @@ fn lagged_run_ends_normally_and_holds_together(name: &str, correction: &str) {
     finish("actor 1", a1);
 
     assert_eq!(summary(&run_dir)["stop_reason"], "max_iterations");
-    let metrics: Vec<Value> = std::fs::read_to_string(run_dir.join("metrics.jsonl"))
+    let metrics: Vec<Value> = std::fs::read_to_string(RunDir::new(&run_dir).metrics())
         .unwrap()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
@@ -390,6 +448,29 @@ fn lagged_run_ends_normally_and_holds_together(name: &str, correction: &str) {
     let lags: Vec<u64> = metrics.iter().map(|m| m["charts"]["policy_lag_max"].as_u64().unwrap()).collect();
     assert!(lags.iter().any(|&l| l > 0), "some iteration trains on samples of older weights: {lags:?}");
     assert!(lags.iter().all(|&l| l <= 2), "no sample is more than 2 versions old: {lags:?}");
+    // What only V-trace does: weigh every sample by π/μ, the learner's
+    // weights against the behaviour log-probability the actor stored.
+    // Samples of the current weights give |log π/μ| ≈ 0 (two forward passes
+    // of the same weights), older ones far more; without the correction
+    // no ratio is computed at all.
+    let log_ratios: Vec<(u64, Option<f64>)> = metrics
+        .iter()
+        .map(|m| (m["charts"]["policy_lag_max"].as_u64().unwrap(), m["losses"]["vtrace_log_ratio_abs_mean"].as_f64()))
+        .collect();
+    if correction == "\"vtrace\"" {
+        for &(lag, r) in &log_ratios {
+            let r = r.unwrap_or_else(|| panic!("V-trace reports its ratios every iteration: {log_ratios:?}"));
+            if lag == 0 {
+                assert!(r < 1e-3, "on-policy samples have π = μ: {log_ratios:?}");
+            }
+        }
+        assert!(
+            log_ratios.iter().any(|&(lag, r)| lag > 0 && r.unwrap() > 1e-3),
+            "older samples are weighed by a ratio away from 1: {log_ratios:?}"
+        );
+    } else {
+        assert!(log_ratios.iter().all(|(_, r)| r.is_none()), "no correction, no ratios: {log_ratios:?}");
+    }
     let verify = run_with_watchdog(
         Command::new(binary("learner")).arg("verify-run").arg("--config").arg(&config).arg("--run-dir").arg(&run_dir),
         LIMIT,

@@ -2,9 +2,10 @@
 //! made of network, mount and UTS namespaces on this machine, joined by a
 //! veth pair, their actors meeting the learner only through `grasp-tunnel`
 //! over zenoh. The script checks the run (batches from both hosts, the
-//! hosts named in `batches.jsonl` and the learner's log, `verify-run`,
-//! nothing left behind) and prints `two_hosts ok` last only if every check
-//! held; these tests assert its lines again. They need root and namespaces
+//! hosts they name, `verify-run`, the tunnels' reports, nothing left
+//! behind) and prints `two_hosts ok` last only if every check held; these
+//! tests assert its lines again, and where a host is kept out, the cause
+//! its tunnel's report names. They need root and namespaces
 //! (CI has both): without them the script exits 2 and the tests fail,
 //! never pass silently. TLS certificates are made here with `openssl`.
 
@@ -21,6 +22,14 @@ const SCRIPT_TIMEOUT_S: u64 = 400;
 /// `two_hosts.sh` on a 12-iteration tiny training in `dir`, with `extra` flags.
 fn two_hosts(dir: &Path, extra: &[String]) -> (Output, String) {
     two_hosts_with(dir, &[("ppo.total_iterations", "12")], "12", extra)
+}
+
+/// `two_hosts.sh` for a host B that is to be kept out: host A trains 40
+/// tiny iterations, long enough that host B's tunnel (which probes a link
+/// 3 s after it found no peer) meets host A's still listening; with 12,
+/// host A could end first and the probe would find nothing there.
+fn kept_out_run(dir: &Path, extra: &[String]) -> (Output, String) {
+    two_hosts_with(dir, &[("ppo.total_iterations", "40")], "40", extra)
 }
 
 /// `two_hosts.sh` on a tiny training with config `overrides`, `iterations`, `extra` flags.
@@ -59,7 +68,9 @@ fn assert_whole_run(out: &Output, stdout: &str) {
     let lines = lines(stdout);
     assert!(count(&lines, "remote_batches") > 0, "{stdout}");
     assert!(count(&lines, "local_batches") > 0, "{stdout}");
-    assert_eq!(lines.get("learner_log_hosts"), Some(&"0@host-a,1@host-b"), "{stdout}");
+    assert_eq!(lines.get("actor_hosts"), Some(&"0@host-a,1@host-b"), "{stdout}");
+    assert_eq!(lines.get("host_a_tunnel_link"), Some(&"connected"), "{stdout}");
+    assert_eq!(lines.get("host_b_tunnel_link"), Some(&"connected"), "{stdout}");
     assert_eq!(lines.get("verify_run"), Some(&"ok"), "{stdout}");
     assert_eq!(lines.get("namespaces_left"), Some(&"0"), "{stdout}");
     assert_eq!(lines.get("shm_files_left"), Some(&"0"), "{stdout}");
@@ -72,6 +83,25 @@ fn a_training_across_two_namespaced_hosts_uses_batches_of_both() {
     let dir = tempfile::tempdir().unwrap();
     let (out, stdout) = two_hosts(dir.path(), &[]);
     assert_whole_run(&out, &stdout);
+}
+
+/// Regression (issue 20): a remote batch waited for the tunnels' poll of
+/// `tunnel.poll_period_ms`. With a poll once a minute, a training whose every
+/// batch, weights and stop crosses both tunnels still ends within the
+/// watchdog: the wake-ups (a local send's notification, an arrival from
+/// zenoh) carry them, not the poll. Both tunnels were woken from both sides.
+#[test]
+fn the_tunnels_carry_each_message_on_its_wake_up_not_on_their_poll() {
+    let dir = tempfile::tempdir().unwrap();
+    let overrides = [("ppo.total_iterations", "12"), ("tunnel.poll_period_ms", "60000")];
+    let (out, stdout) = two_hosts_with(dir.path(), &overrides, "12", &[]);
+    assert_whole_run(&out, &stdout);
+    let lines = lines(&stdout);
+    for host in ["a", "b"] {
+        for wakeups in ["local_wakeups", "remote_wakeups"] {
+            assert!(count(&lines, &format!("host_{host}_tunnel_{wakeups}")) > 0, "{host} {wakeups}: {stdout}");
+        }
+    }
 }
 
 /// A certificate authority in `dir/name`: its certificate, and one host
@@ -134,13 +164,24 @@ fn the_tunnels_carry_the_training_over_tls_with_certificates_from_one_ca() {
     let certs = certificates(dir.path(), "ca");
     let (out, stdout) = two_hosts(dir.path(), &tls_flags("--tunnel-arg", &certs));
     assert_whole_run(&out, &stdout);
+    let lines = lines(&stdout);
+    assert_eq!(lines.get("host_a_tunnel_tls"), Some(&"true"), "{stdout}");
+    assert_eq!(lines.get("host_b_tunnel_tls"), Some(&"true"), "{stdout}");
+    // Host B's tunnel connected to a tls/ endpoint (its `started` log record).
     let log = std::fs::read_to_string(dir.path().join("run/host-b/logs/tunnel.log")).unwrap();
-    assert!(log.contains("tls/10.77.0.1:7447") && log.contains("\"tls\":true"), "{log}");
+    let started = log
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .find(|r| r["event"] == "started")
+        .unwrap_or_else(|| panic!("no started record: {log}"));
+    assert!(started["connect"].as_str().is_some_and(|c| c.contains("\"tls/10.77.0.1:")), "{started}");
 }
 
-/// Host B's certificate is signed by another CA: host A's tunnel refuses
-/// the link, so no batch of host B's reaches the learner and the script
-/// says so (the learner's host still trains and ends).
+/// Host B's certificate is signed by another CA (and so it does not trust
+/// host A's): the TLS handshake fails, so no batch of host B's reaches the
+/// learner and the script says so (the learner's host still trains and
+/// ends). Host B's tunnel names the cause: host A's certificate failed its
+/// checks, and no peer ever connected.
 #[test]
 fn a_host_whose_certificate_another_ca_signed_is_refused() {
     let dir = tempfile::tempdir().unwrap();
@@ -149,9 +190,13 @@ fn a_host_whose_certificate_another_ca_signed_is_refused() {
     let mut flags = tls_flags("--tunnel-arg", &ours);
     flags.extend(tls_flags("--host-b-tunnel-arg", &theirs));
     flags.extend(["--host-b-wait".to_owned(), "3".to_owned()]);
-    let (out, stdout) = two_hosts(dir.path(), &flags);
+    let (out, stdout) = kept_out_run(dir.path(), &flags);
     assert_host_b_was_kept_out(&out, &stdout, "another CA");
     assert!(stdout.contains("no batch from host-b's actor was used"), "{stdout}");
+    let lines = lines(&stdout);
+    assert_eq!(lines.get("host_b_tunnel_link"), Some(&"no_peer"), "{stdout}");
+    assert_eq!(lines.get("host_b_tunnel_peers_max"), Some(&"0"), "{stdout}");
+    assert_eq!(lines.get("host_b_tunnel_refusal_cause"), Some(&"tls_peer_certificate"), "{stdout}");
 }
 
 /// The run failed its two-host check (exit 1) because nothing of host B
@@ -185,10 +230,11 @@ fn fault_run(fault: &str) -> String {
     stdout
 }
 
-/// Host B's link down for 10 s (longer than `tunnel.remote_actor_timeout_s`):
-/// the learner trains on with host A's actor meanwhile, host B's rejoins.
+/// Host B's link down until the learner trained 2 iterations without it
+/// (longer than `tunnel.remote_actor_timeout_s`): the learner trains on
+/// with host A's actor meanwhile, host B's rejoins.
 #[test]
-fn a_10_s_network_cut_of_host_b_leaves_training_going_and_host_b_rejoins() {
+fn a_network_cut_of_host_b_leaves_training_going_and_host_b_rejoins() {
     let stdout = fault_run("link-down");
     assert!(count(&lines(&stdout), "local_batches_during_fault") > 0, "{stdout}");
 }
@@ -203,7 +249,8 @@ fn a_killed_tunnel_is_started_again_and_its_hosts_actor_rejoins() {
 
 /// Host B runs another run id, or a config with another observation preset
 /// (another protocol fingerprint): its tunnel's zenoh namespace differs, so
-/// nothing of it reaches host A's learner (which trains on and ends).
+/// nothing of it reaches host A's learner (which trains on and ends). The
+/// tunnels did connect, but each says no peer shares its namespace.
 #[test]
 fn a_host_of_another_run_or_fingerprint_is_kept_apart() {
     let dir = tempfile::tempdir().unwrap();
@@ -216,7 +263,13 @@ fn a_host_of_another_run_or_fingerprint_is_kept_apart() {
         let run = tempfile::tempdir().unwrap();
         let mut flags = flags;
         flags.extend(["--host-b-wait".to_owned(), "2".to_owned()]);
-        let (out, stdout) = two_hosts(run.path(), &flags);
+        let (out, stdout) = kept_out_run(run.path(), &flags);
         assert_host_b_was_kept_out(&out, &stdout, &format!("{flags:?}"));
+        let lines = lines(&stdout);
+        for host in ["a", "b"] {
+            let link = lines.get(format!("host_{host}_tunnel_link").as_str());
+            assert_eq!(link, Some(&"no_shared_namespace"), "{flags:?}, host {host}: {stdout}");
+            assert_eq!(count(&lines, &format!("host_{host}_tunnel_peers_max")), 1, "{flags:?}: {stdout}");
+        }
     }
 }

@@ -30,23 +30,49 @@ use grasp_protocol::transport::cleanup::remove_run_leftovers;
 use grasp_protocol::transport::services::Contract;
 use grasp_protocol::transport::validate::{all_finite, check_batch, check_weights};
 use grasp_protocol::transport::{
-    monotonic_ns, ActorPort, BatchHeader, Control, LearnerPort, NormaliserStats, RunId, StepEnd, Transition, Wake,
+    monotonic_ns, ActorPort, BatchHeader, Control, HostName, LearnerPort, NormaliserStats, RunId, StepEnd, Transition, Wake,
     WeightsHeader,
 };
 use serde::{Deserialize, Serialize};
 
 /// 1 MiB of f32.
 const WEIGHTS_1MIB: usize = 1024 * 1024 / 4;
+/// [`BatchHeader::port_id`] of the socket baseline's batches (never 0: 0 is refused).
+const SOCKET_PORT_ID: u64 = 1;
 /// Subscribers of the weights benchmark.
 const WEIGHT_SUBSCRIBERS: usize = 4;
-/// Batches measured (after the warm-up ones).
-const BATCHES: usize = 2000;
-const WARMUP_BATCHES: usize = 100;
+/// How much each measurement takes: the benchmark's counts, or `--short`'s
+/// (the test command's: every line runs once, its number is not one to quote).
+#[derive(Debug, Clone, Copy)]
+struct Counts {
+    /// Batches measured (after the warm-up ones).
+    batches: usize,
+    /// Batches sent first and not measured.
+    warmup_batches: usize,
+    /// Weight versions measured (after the warm-up ones).
+    weight_versions: usize,
+    /// Weight versions published first and not measured.
+    warmup_versions: usize,
+}
+
+/// The benchmark's counts.
+const FULL: Counts = Counts { batches: 2000, warmup_batches: 100, weight_versions: 100, warmup_versions: 10 };
+/// `--short`'s counts.
+const SHORT: Counts = Counts { batches: 40, warmup_batches: 5, weight_versions: 10, warmup_versions: 2 };
+/// Whether this process runs `--short` (set once in `main`; the coordinator
+/// passes it on to its children).
+static SHORT_RUN: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+
+/// This process's counts: [`SHORT`] under `--short`, else [`FULL`].
+fn counts() -> Counts {
+    if SHORT_RUN.get().copied().unwrap_or(false) {
+        SHORT
+    } else {
+        FULL
+    }
+}
 /// Pause between batches, so the learner is asleep when each arrives.
 const BATCH_PAUSE: Duration = Duration::from_micros(500);
-/// Weight versions measured.
-const WEIGHT_VERSIONS: usize = 100;
-const WARMUP_VERSIONS: usize = 10;
 const WEIGHTS_PAUSE: Duration = Duration::from_millis(10);
 /// A child that waits longer than this for its peer gives up.
 const PEER_TIMEOUT: Duration = Duration::from_secs(20);
@@ -57,6 +83,10 @@ struct Args {
     /// The config whose [transport] and [observation] sections are used.
     #[arg(long, default_value = "assets/config/report.toml")]
     config: PathBuf,
+    /// A few batches and weight versions instead of thousands: that every
+    /// line runs (the test command), not a number to quote.
+    #[arg(long, global = true)]
+    short: bool,
     #[command(subcommand)]
     role: Option<Role>,
 }
@@ -129,6 +159,7 @@ fn main() -> Result<()> {
     grasp_protocol::process::restrict_new_files_to_owner();
     grasp_protocol::logging::init(grasp_protocol::logging::LogFormat::Text);
     let config = Config::load(&args.config)?;
+    SHORT_RUN.set(args.short).expect("set once, here");
     match args.role {
         None => coordinate(&args.config, &config),
         Some(role) => run_role(role, &config),
@@ -164,6 +195,7 @@ impl Peer {
         let mut child = Command::new(std::env::current_exe()?)
             .arg("--config")
             .arg(config_path)
+            .args(SHORT_RUN.get().copied().unwrap_or(false).then_some("--short"))
             .args(role)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
@@ -296,9 +328,10 @@ fn measure(config_path: &Path, dir: &Path, runs: &[RunId; 2]) -> Result<()> {
     let uds_w = slowest_per_version(&uds_weights)?;
     eprintln!(
         "ipc-bench: {} batches each way; weight versions that reached all {WEIGHT_SUBSCRIBERS} subscribers: {} of \
-         {WEIGHT_VERSIONS} over iceoryx2, {} over sockets",
+         {} over iceoryx2, {} over sockets",
         ipc_batch.latencies_ns.len(),
         ipc_w.len(),
+        counts().weight_versions,
         uds_w.len()
     );
     emit("ipc_batch_latency_us_p50", percentile_us(&ipc_batch.latencies_ns, 0.50));
@@ -337,9 +370,10 @@ fn slowest_per_version(per_subscriber: &[Measured]) -> Result<Vec<u64>> {
     // A subscriber keeps only the newest weights (by design), so a busy one
     // skips versions; the p50 is over the versions every subscriber got.
     ensure!(
-        all.len() * 2 >= WEIGHT_VERSIONS,
-        "only {} of {WEIGHT_VERSIONS} weight versions reached every subscriber (is the machine overloaded?)",
-        all.len()
+        all.len() * 2 >= counts().weight_versions,
+        "only {} of {} weight versions reached every subscriber (is the machine overloaded?)",
+        all.len(),
+        counts().weight_versions
     );
     Ok(all)
 }
@@ -389,12 +423,12 @@ fn ipc_batch_learner(config: &Config, run: &RunId) -> Result<()> {
     let mut port = LearnerPort::connect(config, run)?;
     port.publish_weights(1, 0, &NormaliserStats::default(), &[0.0; 16])?;
     say("ready");
-    let mut latencies = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    let mut latencies = Vec::with_capacity(counts().batches + counts().warmup_batches);
     // Diagnostics per batch: when the learner woke for it (0: it was
     // already there) and when it held it, checked (CLOCK_MONOTONIC, ns).
     let (mut awake, mut holding) = (Vec::new(), Vec::new());
     let mut woke_at = 0;
-    while latencies.len() < BATCHES + WARMUP_BATCHES {
+    while latencies.len() < counts().batches + counts().warmup_batches {
         if let Some(batch) = port.receive()? {
             latencies.push(batch.age_ns());
             holding.push(monotonic_ns());
@@ -408,9 +442,9 @@ fn ipc_batch_learner(config: &Config, run: &RunId) -> Result<()> {
     }
     ensure!(port.stats().rejected.total() == 0 && port.stats().lost == 0, "batches were lost or rejected");
     port.send_stop()?;
-    let mut m = Measured::new(vec![], latencies[WARMUP_BATCHES..].to_vec());
-    m.parts.insert("awake".into(), awake[WARMUP_BATCHES..].to_vec());
-    m.parts.insert("holding".into(), holding[WARMUP_BATCHES..].to_vec());
+    let mut m = Measured::new(vec![], latencies[counts().warmup_batches..].to_vec());
+    m.parts.insert("awake".into(), awake[counts().warmup_batches..].to_vec());
+    m.parts.insert("holding".into(), holding[counts().warmup_batches..].to_vec());
     report(&m)
 }
 
@@ -451,7 +485,7 @@ fn ipc_batch_actor(config: &Config, run: &RunId) -> Result<()> {
     let final_observation = vec![0.5; dim];
     // Diagnostics per batch: loan and writes (ns), and when publish began.
     let (mut written, mut publish_start) = (Vec::new(), Vec::new());
-    for _ in 0..BATCHES + WARMUP_BATCHES {
+    for _ in 0..counts().batches + counts().warmup_batches {
         let t0 = monotonic_ns();
         let mut batch = port.begin_batch(version)?;
         for (obs, action, log_prob, reward) in &steps {
@@ -465,8 +499,8 @@ fn ipc_batch_actor(config: &Config, run: &RunId) -> Result<()> {
     }
     wait_for_stop(&mut port)?;
     let mut m = Measured::new(vec![], vec![]);
-    m.parts.insert("written".into(), written[WARMUP_BATCHES..].to_vec());
-    m.parts.insert("publish_start".into(), publish_start[WARMUP_BATCHES..].to_vec());
+    m.parts.insert("written".into(), written[counts().warmup_batches..].to_vec());
+    m.parts.insert("publish_start".into(), publish_start[counts().warmup_batches..].to_vec());
     report(&m)
 }
 
@@ -521,7 +555,7 @@ fn uds_batch_learner(config: &Config, socket: &Path) -> Result<()> {
     stream.set_read_timeout(Some(PEER_TIMEOUT))?;
     let rules = Contract::new(config).batch_rules();
     let mut buf = Vec::new();
-    let mut latencies = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    let mut latencies = Vec::with_capacity(counts().batches + counts().warmup_batches);
     while read_frame(&mut stream, &mut buf)? {
         let batch: WireBatch = postcard::from_bytes(&buf)?;
         if let Err(reject) = check_batch(&batch.header, &batch.transitions, &rules, Some(1)) {
@@ -529,8 +563,8 @@ fn uds_batch_learner(config: &Config, socket: &Path) -> Result<()> {
         }
         latencies.push(monotonic_ns() - batch.header.loan_time_ns);
     }
-    ensure!(latencies.len() == BATCHES + WARMUP_BATCHES, "only {} batches arrived", latencies.len());
-    report(&Measured::new(vec![], latencies[WARMUP_BATCHES..].to_vec()))
+    ensure!(latencies.len() == counts().batches + counts().warmup_batches, "only {} batches arrived", latencies.len());
+    report(&Measured::new(vec![], latencies[counts().warmup_batches..].to_vec()))
 }
 
 fn uds_batch_actor(config: &Config, socket: &Path) -> Result<()> {
@@ -539,8 +573,9 @@ fn uds_batch_actor(config: &Config, socket: &Path) -> Result<()> {
     let steps = steps(config);
     let mut batch = WireBatch { header: BatchHeader::default(), transitions: Vec::with_capacity(steps.len()) };
     let mut buf = Vec::new();
-    let mut sender_side_ns = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
-    for sequence in 0..(BATCHES + WARMUP_BATCHES) as u64 {
+    let host = HostName::this_host()?;
+    let mut sender_side_ns = Vec::with_capacity(counts().batches + counts().warmup_batches);
+    for sequence in 0..(counts().batches + counts().warmup_batches) as u64 {
         let loan_time_ns = monotonic_ns();
         batch.transitions.clear();
         for (obs, action, log_prob, reward) in &steps {
@@ -553,6 +588,10 @@ fn uds_batch_actor(config: &Config, socket: &Path) -> Result<()> {
         batch.header = BatchHeader {
             fingerprint: c.fingerprint,
             actor_id: 0,
+            // A socket has no iceoryx2 publisher: one fixed, valid port id
+            // and this host's name, as the checks require of every batch.
+            port_id: SOCKET_PORT_ID,
+            host,
             observation_dim: c.observation_dim as u32,
             sequence,
             policy_version: 1,
@@ -569,7 +608,7 @@ fn uds_batch_actor(config: &Config, socket: &Path) -> Result<()> {
     eprintln!(
         "ipc-bench: socket batch, actor side (write, encode {} bytes, send): p50 {:.2} us",
         buf.len(),
-        percentile_us(&sender_side_ns[WARMUP_BATCHES..], 0.5)
+        percentile_us(&sender_side_ns[counts().warmup_batches..], 0.5)
     );
     Ok(())
 }
@@ -584,20 +623,20 @@ fn wake_floor_learner(socket: &Path) -> Result<()> {
     let receiver = std::os::unix::net::UnixDatagram::bind(socket)?;
     receiver.set_read_timeout(Some(PEER_TIMEOUT))?;
     say("ready");
-    let mut latencies = Vec::with_capacity(BATCHES + WARMUP_BATCHES);
+    let mut latencies = Vec::with_capacity(counts().batches + counts().warmup_batches);
     let mut sent = [0u8; 8];
-    while latencies.len() < BATCHES + WARMUP_BATCHES {
+    while latencies.len() < counts().batches + counts().warmup_batches {
         let n = receiver.recv(&mut sent).context("no wake-up within the peer timeout")?;
         ensure!(n == 8, "a wake-up datagram of {n} bytes");
         latencies.push(monotonic_ns().saturating_sub(u64::from_le_bytes(sent)));
     }
-    report(&Measured::new(vec![], latencies[WARMUP_BATCHES..].to_vec()))
+    report(&Measured::new(vec![], latencies[counts().warmup_batches..].to_vec()))
 }
 
 fn wake_floor_actor(socket: &Path) -> Result<()> {
     let sender = std::os::unix::net::UnixDatagram::unbound()?;
     sender.connect(socket)?;
-    for _ in 0..BATCHES + WARMUP_BATCHES {
+    for _ in 0..counts().batches + counts().warmup_batches {
         sender.send(&monotonic_ns().to_le_bytes())?;
         std::thread::sleep(BATCH_PAUSE);
     }
@@ -622,8 +661,8 @@ fn ipc_weights_learner(config: &Config, run: &RunId) -> Result<()> {
     }
     port.serve_late_joiners();
     wait_for_stdin_line()?;
-    let mut publish_ns = Vec::with_capacity(WARMUP_VERSIONS + WEIGHT_VERSIONS);
-    for v in 0..(WARMUP_VERSIONS + WEIGHT_VERSIONS) as u64 {
+    let mut publish_ns = Vec::with_capacity(counts().warmup_versions + counts().weight_versions);
+    for v in 0..(counts().warmup_versions + counts().weight_versions) as u64 {
         let t0 = monotonic_ns();
         // The weights are in the learner's memory; publishing copies them in.
         port.publish_weights(v + 2, 7, &NormaliserStats::default(), &w)?;
@@ -632,7 +671,7 @@ fn ipc_weights_learner(config: &Config, run: &RunId) -> Result<()> {
     }
     eprintln!(
         "ipc-bench: iceoryx2 weights, learner side (loan, copy, check, send, notify): p50 {:.2} us",
-        percentile_us(&publish_ns[WARMUP_VERSIONS..], 0.5)
+        percentile_us(&publish_ns[counts().warmup_versions..], 0.5)
     );
     port.send_stop()?;
     Ok(())
@@ -646,7 +685,7 @@ fn ipc_weights_actor(config: &Config, run: &RunId, actor_id: u32) -> Result<()> 
     loop {
         if let Some(w) = port.latest_weights()? {
             let latency = monotonic_ns() - w.header().loan_time_ns;
-            if w.policy_version() >= 2 + WARMUP_VERSIONS as u64 {
+            if w.policy_version() >= 2 + counts().warmup_versions as u64 {
                 m.versions.push(w.policy_version());
                 m.latencies_ns.push(latency);
             }
@@ -667,7 +706,7 @@ fn uds_weights_learner(config: &Config, socket: &Path) -> Result<()> {
         (0..WEIGHT_SUBSCRIBERS).map(|_| listener.accept().map(|(s, _)| s)).collect::<Result<Vec<_>, _>>()?;
     let w = weights(0);
     let mut buf = Vec::new();
-    for v in 0..(WARMUP_VERSIONS + WEIGHT_VERSIONS) as u64 {
+    for v in 0..(counts().warmup_versions + counts().weight_versions) as u64 {
         let header = WeightsHeader {
             fingerprint: c.fingerprint,
             policy_version: v + 2,
@@ -701,7 +740,7 @@ fn uds_weights_actor(config: &Config, socket: &Path) -> Result<()> {
             bail!("socket weights rejected: {reject}");
         }
         let latency = monotonic_ns() - w.header.loan_time_ns;
-        if w.header.policy_version >= 2 + WARMUP_VERSIONS as u64 {
+        if w.header.policy_version >= 2 + counts().warmup_versions as u64 {
             m.versions.push(w.header.policy_version);
             m.latencies_ns.push(latency);
         }

@@ -14,7 +14,7 @@ use anyhow::{bail, ensure, Result};
 use clap::{Parser, Subcommand};
 use grasp_protocol::config::{Config, MAX_OBSERVATION_DIM};
 use grasp_protocol::transport::cleanup::{node_census, remove_run_leftovers};
-use grasp_protocol::transport::node::iceoryx2_config;
+use grasp_protocol::transport::namespace::iceoryx2_config;
 use grasp_protocol::transport::services::{self, Contract};
 use grasp_protocol::transport::{
     ActorPort, BatchHeader, Control, EpisodeSummary, HostName, LearnerPort, NormaliserStats, RunId, StepEnd,
