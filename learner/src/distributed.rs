@@ -103,6 +103,7 @@ pub fn train_distributed(
     let dir = RunDir::new(run_dir);
     let evaluations_path = dir.evaluations();
     let mut time_to_target_s = None;
+    let mut stopping_eval = None;
     // Whether an evaluation during training ran every episode it asked for.
     let is_whole = |e: &EvaluationTotals| e.episodes == seeds.evaluations.episodes;
     let rule = StoppingRule::of(&training);
@@ -141,6 +142,9 @@ pub fn train_distributed(
             };
             crate::metrics::append_line(&evaluations_path, &record).map_err(|e| after(e.to_string()))?;
             tensorboard.write_evaluation(&record)?;
+            if is_whole(&e) {
+                stopping_eval = Some(e);
+            }
             evaluation = Some(e);
         }
         on_progress(&Progress {
@@ -204,6 +208,7 @@ pub fn train_distributed(
         stop_reason,
         seeds,
         final_eval,
+        stopping_eval,
         transport: source.stats().clone(),
     };
     let path = dir.summary();

@@ -72,6 +72,12 @@ pub struct Summary {
     /// The final weights' evaluation with the deterministic policy on the
     /// held-out seeds of `seeds.final_eval`; null when interrupted.
     pub final_eval: Option<EvaluationTotals>,
+    /// The last whole evaluation during training (`seeds.evaluations`):
+    /// the one that stopped the run when the target was reached. Reported
+    /// beside `final_eval`: a stopping evaluation is chosen by its own
+    /// luck, the final one is not. Null if none ran whole.
+    #[serde(default)]
+    pub stopping_eval: Option<EvaluationTotals>,
     /// What the transport counted: batches used and dropped, retries, shares
     /// of dead actors handed on (this process's run only, not before a resume).
     pub transport: IpcStats,
@@ -132,7 +138,8 @@ pub struct FinalEvaluation {
 
 impl Summary {
     /// What a person wants to read when the run ends, a line each: how it
-    /// stopped, the final evaluation on the held-out episodes (with
+    /// stopped, the last evaluation during training and the final one on
+    /// the held-out episodes (each with
     /// Wilson's 95 % lower bound), and where the plots, the final pick's
     /// animation, the TensorBoard files and this summary are. `target` is
     /// `training.target_success_rate`; `dir` the run directory, `run` its id;
@@ -156,6 +163,15 @@ impl Summary {
                 self.iterations, self.wall_s
             ),
         });
+        if let Some(e) = &self.stopping_eval {
+            lines.push(format!(
+                "stopping evaluation: {} of {} episodes succeeded ({:.3}; 95 % lower bound {:.3})",
+                e.successes(),
+                e.episodes,
+                e.success_rate(),
+                e.success_rate_lower_bound(1.96)
+            ));
+        }
         if let Some(e) = &self.final_eval {
             lines.push(format!(
                 "final evaluation: {} of {} held-out episodes succeeded ({:.3}; 95 % lower bound {:.3})",

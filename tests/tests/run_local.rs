@@ -151,6 +151,13 @@ fn run_local_restarts_a_killed_actor_after_its_units_restart_sec_and_the_run_fin
 
     assert_eq!(script.wait(LIMIT), Some(0), "the run finishes\n{}", script.stderr());
     eprintln!("run_local.sh stderr:\n{}", script.stderr());
+    // The run's end: a few lines, not summary.json (which stays in the run directory).
+    let out = script.stdout();
+    let summary = RunDir::new(&run_dir).summary();
+    assert!(out.contains("final evaluation: ") && out.contains("held-out episodes succeeded"), "{out}");
+    assert!(out.contains(&format!("summary:     {}", summary.display())), "{out}");
+    assert!(out.contains("tensorboard: tensorboard --logdir "), "{out}");
+    assert!(!out.contains("\"stop_reason\""), "no raw summary.json on the terminal: {out}");
     // Each restart is in the actor's log too, as a JSON line.
     let log = json_lines(&run_dir.join("logs/actor-0.log"));
     let restarts: Vec<&Value> = log.iter().filter(|v| v["target"] == "run_local.sh").collect();

@@ -125,6 +125,7 @@ fn two_actors_train_to_the_end_raise_the_return_and_advance_the_policy_version()
             "overrides",
             "seeds",
             "stop_reason",
+            "stopping_eval",
             "time_to_target_s",
             "transport",
             "wall_s"
@@ -143,6 +144,14 @@ fn two_actors_train_to_the_end_raise_the_return_and_advance_the_policy_version()
     }
     let evaluations = std::fs::read_to_string(RunDir::new(&run_dir).evaluations()).unwrap();
     assert_eq!(evaluations.lines().count(), 12, "an evaluation every 2 iterations");
+    // The stopping evaluation beside the final one: the last whole one of evaluations.jsonl.
+    let last_whole = evaluations
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap())
+        .filter(|e| e["result"]["episodes"] == e["request"]["episodes"])
+        .last()
+        .map(|e| e["result"].clone());
+    assert_eq!(Some(s["stopping_eval"].clone()).filter(|v| !v.is_null()), last_whole, "{s}");
     assert!(RunDir::new(&run_dir).metrics().exists() && RunDir::new(&run_dir).checkpoints().exists());
     // plots/final.gif: the final evaluation's first episode drawn by one
     // actor, 480 × 360 (report.toml's [render]), its start and one frame per
