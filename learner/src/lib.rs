@@ -33,6 +33,7 @@ pub mod records;
 pub mod rollout;
 pub mod run;
 pub mod run_dir;
+pub mod soak;
 pub mod tensorboard;
 pub mod toy;
 pub mod trainer;

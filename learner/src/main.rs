@@ -51,6 +51,11 @@ enum Progress {
 #[error("verify-run: the run directory is inconsistent: {0}")]
 struct Inconsistent(String);
 
+/// The soak found a leak (or too few samples): exit status 1.
+#[derive(Debug, thiserror::Error)]
+#[error("soak-check: {0}")]
+struct SoakFailed(String);
+
 /// Interrupted by SIGINT/SIGTERM: exit status 130.
 #[derive(Debug, thiserror::Error)]
 #[error("interrupted")]
@@ -202,6 +207,17 @@ enum Command {
         #[arg(long)]
         output: PathBuf,
     },
+    /// The verdict of `deploy/soak.sh` on its samples (grasp_learner::soak):
+    /// `key value` lines, then `soak ok`, or `soak FAILED: why` and exit
+    /// status 1.
+    SoakCheck {
+        /// The samples (`DIR/soak.tsv`).
+        #[arg(long)]
+        samples: PathBuf,
+        /// The run's files left in /dev/shm after its stop.
+        #[arg(long)]
+        shm_after_stop: u64,
+    },
     /// Prints the PPO speed lines (ppo_iteration_ms, ppo_samples_per_s) as JSON.
     Bench {
         /// The config file; its `[ppo]` section gives the report workload.
@@ -247,6 +263,7 @@ fn main() -> ExitCode {
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.downcast_ref::<Interrupted>().is_some() => ExitCode::from(130),
+        Err(e) if e.downcast_ref::<SoakFailed>().is_some() => ExitCode::from(1),
         Err(e) if e.downcast_ref::<Inconsistent>().is_some() => {
             eprintln!("learner: {}", one_line(&e));
             ExitCode::from(1)
@@ -323,6 +340,19 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 }
             }
             Ok(())
+        }
+        Command::SoakCheck { samples, shm_after_stop } => {
+            let verdict = grasp_learner::soak::check(&grasp_learner::soak::read_samples(&samples)?, shm_after_stop);
+            for (key, value) in &verdict.lines {
+                println!("{key} {value}");
+            }
+            if verdict.failures.is_empty() {
+                println!("soak ok");
+                return Ok(());
+            }
+            let why = verdict.failures.join("; ");
+            println!("soak FAILED: {why}");
+            Err(SoakFailed(why).into())
         }
         Command::RunFiles { config, run_id, remove } => {
             let config = Config::load(&config)?;
