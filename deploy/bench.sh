@@ -28,6 +28,7 @@ declare -A group_lines=(
   [ipc]="ipc_batch_latency_us_p50 ipc_batch_latency_us_p99 uds_batch_latency_us_p50 wakeup_floor_us_p50 ipc_weights_1mib_us_p50 uds_weights_1mib_us_p50"
   [train]="train_env_steps_per_s"
   [remote]="remote_batch_latency_ms_p50 remote_batches_per_s"
+  [tunnel]="tunnel_idle_cpu_percent"
   [scale]="train_env_steps_per_s_1_actor train_env_steps_per_s_3_actors ppo_update_ms_1024_samples_1_threads ppo_update_ms_1024_samples_2_threads ppo_update_ms_4096_samples_1_threads ppo_update_ms_4096_samples_2_threads ppo_update_ms_16384_samples_1_threads ppo_update_ms_16384_samples_2_threads"
 )
 declare -A group_bins=(
@@ -36,9 +37,10 @@ declare -A group_bins=(
   [ipc]="ipc-bench"
   [train]="actor learner"
   [remote]="actor learner grasp-tunnel"
+  [tunnel]="grasp-tunnel"
   [scale]="actor learner"
 )
-group_order=(sim ppo ipc train remote scale)
+group_order=(sim ppo ipc train remote tunnel scale)
 group_command() {
   local short_flag=()
   [ "$short" = 1 ] && short_flag=(--short)
@@ -48,6 +50,7 @@ group_command() {
     ipc) "$bin/ipc-bench" "${short_flag[@]}" ;;
     train) train_bench 2 train_env_steps_per_s ;;
     remote) remote_bench ;;
+    tunnel) tunnel_idle_bench ;;
     scale)
       train_bench 1 train_env_steps_per_s_1_actor
       train_bench 3 train_env_steps_per_s_3_actors
@@ -132,7 +135,10 @@ remote_bench() {
   local dir status=0 key value
   local -A got=()
   dir="$(mktemp -d)"
-  deploy/two_hosts.sh --bin "$bin" --config assets/config/fast.toml --iterations "$(train_iterations)" --run-dir "$dir/run" \
+  # --short: 12 iterations, not 2, so host B's actor joins before the end.
+  local iterations=20
+  [ "$short" = 1 ] && iterations=12
+  deploy/two_hosts.sh --bin "$bin" --config assets/config/fast.toml --iterations "$iterations" --run-dir "$dir/run" \
     >"$dir/two_hosts.out" 2>"$dir/two_hosts.err" || status=$?
   if [ "$status" != 0 ]; then
     { echo "bench.sh: remote: deploy/two_hosts.sh failed with status $status (run kept in $dir):"; cat "$dir/two_hosts.out" "$dir/two_hosts.err"; } >&2
@@ -146,6 +152,46 @@ remote_bench() {
   printf '{"name": "remote_batch_latency_ms_p50", "value": %s, "unit": "ms"}\n' "${got[remote_batch_latency_ms_p50]}"
   printf '{"name": "remote_batches_per_s", "value": %s, "unit": "batches/s"}\n' "${got[remote_batches_per_s]}"
   echo "remote bench: ${got[iterations]} iterations; ${got[remote_batches]} of ${got[batches]} batches from host B; local batch latency p50 ${got[local_batch_latency_ms_p50]} ms" >&2
+  rm -rf "$dir"
+}
+
+# tunnel_idle_bench: tunnel_idle_cpu_percent: two grasp-tunnels on loopback
+# (the fast preset; one listening on a free port, one connecting to it: a
+# zenoh link, each of its own run id, since two tunnels of one run on one
+# host would share its services), idle (no learner, no actor), measured for
+# 30 s (--short: 2 s) after 3 s to settle: their CPU time (user + system,
+# /proc/PID/stat) over the window in percent of one core, the mean of the
+# two. A tunnel that does not start fails the line (exit 1).
+tunnel_idle_bench() {
+  local dir run port seconds=30 t pid_a pid_b ticks_a ticks_b hz
+  [ "$short" = 1 ] && seconds=2
+  dir="$(mktemp -d)"
+  run="tunnelidle$$"
+  port=$((20000 + RANDOM % 20000))
+  hz="$(getconf CLK_TCK)"
+  cpu_ticks() { local f; read -ra f <<<"$(cut -d')' -f2- "/proc/$1/stat")"; echo $((f[11] + f[12])); }
+  "$bin/grasp-tunnel" --config assets/config/fast.toml --run-id "${run}a" --listen "tcp/127.0.0.1:$port" \
+    --ready-file "$dir/a.ready" >"$dir/a.report" 2>"$dir/a.log" &
+  pid_a=$!
+  for ((t = 0; t < 300; t++)); do [ -s "$dir/a.ready" ] && break; sleep 0.1; done
+  "$bin/grasp-tunnel" --config assets/config/fast.toml --run-id "${run}b" --connect "tcp/127.0.0.1:$port" \
+    --ready-file "$dir/b.ready" >"$dir/b.report" 2>"$dir/b.log" &
+  pid_b=$!
+  for ((t = 0; t < 300; t++)); do [ -s "$dir/b.ready" ] && break; sleep 0.1; done
+  if ! [ -s "$dir/a.ready" ] || ! [ -s "$dir/b.ready" ]; then
+    kill -TERM "$pid_a" "$pid_b" 2>/dev/null || true
+    { echo "bench.sh: tunnel: a tunnel did not start (logs kept in $dir):"; cat "$dir/a.log" "$dir/b.log"; } >&2
+    exit 1
+  fi
+  sleep 3
+  ticks_a=$(cpu_ticks "$pid_a") ticks_b=$(cpu_ticks "$pid_b")
+  sleep "$seconds"
+  ticks_a=$(($(cpu_ticks "$pid_a") - ticks_a)) ticks_b=$(($(cpu_ticks "$pid_b") - ticks_b))
+  kill -TERM "$pid_a" "$pid_b" 2>/dev/null || true
+  wait "$pid_a" "$pid_b" 2>/dev/null || true
+  printf '{"name": "tunnel_idle_cpu_percent", "value": %s, "unit": "%%"}\n' \
+    "$(awk -v a="$ticks_a" -v b="$ticks_b" -v hz="$hz" -v s="$seconds" 'BEGIN { printf "%.2f", 100 * (a + b) / 2 / hz / s }')"
+  echo "tunnel idle bench: $seconds s; listening tunnel $ticks_a ticks, connecting tunnel $ticks_b ticks (of $hz per s); their reports: $(tr '\n' ' ' <"$dir/b.report")" >&2
   rm -rf "$dir"
 }
 

@@ -257,6 +257,10 @@ impl Bridge {
                 carrier.propagate();
             }
         }
+        // What this host's processes sent just before the stop (the
+        // learner's stop to the remote actors, above all) is still carried:
+        // a launcher stops the tunnel as soon as its own processes ended.
+        carrier.propagate();
         carrier.watch.observe(carrier.link.status());
         tracing::info!(
             discovery_failures = carrier.counts.discover_failures,
