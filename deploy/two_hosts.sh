@@ -278,7 +278,13 @@ if [ -n "$fault" ]; then
   fi
   [ "${grasp_result[remote_batches_after_fault]:-0}" -gt 0 ] || failures+=("host-b's actor did not rejoin after the fault")
 fi
-[ "$status_b" = 0 ] || failures+=("host-b exit status $status_b; see $logs/host-b.out")
+if [ "$status_b" != 0 ]; then
+  failures+=("host-b exit status $status_b; see $logs/host-b.out")
+  # What host B's actors last did, for a run whose folder is gone by the time anyone looks.
+  for f in "$host_b_dir"/logs/actor-*.log; do
+    [ -f "$f" ] && { echo "$grasp_script: the end of $f:"; tail -n 8 "$f"; } >&2
+  done
+fi
 
 # Each host's tunnel report (`key value` lines; a restarted tunnel appends
 # its own, read later, so the last report's values stand).

@@ -32,8 +32,15 @@ fn kept_out_run(dir: &Path, extra: &[String]) -> (Output, String) {
     two_hosts_with(dir, &[("ppo.total_iterations", "40")], "40", extra)
 }
 
+/// One two-host run at a time: each is a learner, two actors and two
+/// tunnels in namespaces, and on 2 cores several at once starve each
+/// other's timing (a host B that joins after a short run ended, a stop that
+/// reaches host B after its wait), which is no fault of the code under test.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// `two_hosts.sh` on a tiny training with config `overrides`, `iterations`, `extra` flags.
 fn two_hosts_with(dir: &Path, overrides: &[(&str, &str)], iterations: &str, extra: &[String]) -> (Output, String) {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     let config = tiny_training_config(dir, overrides);
     let bin = binary("grasp-tunnel").parent().expect("the binaries' folder").to_owned();
     let out = run_with_watchdog(
