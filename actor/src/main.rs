@@ -128,7 +128,7 @@ enum Command {
         /// The config file; the learner's and every actor's must be the same.
         #[arg(long)]
         config: PathBuf,
-        /// The run's id (letters, digits, `_`, `-`): the learner's `--run-id`.
+        /// The run's id (letters, digits, `-`): the learner's `--run-id`.
         #[arg(long)]
         run_id: String,
         /// This actor's id, `0..transport.max_actors`, unique in the run.

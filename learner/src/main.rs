@@ -88,7 +88,7 @@ enum Command {
         /// Where samples come from (see above).
         #[arg(long, value_enum, default_value_t = Source::Ipc)]
         source: Source,
-        /// The run's id (letters, digits, `_`, `-`), shared with its actors
+        /// The run's id (letters, digits, `-`), shared with its actors
         /// (`--source ipc`); it names the run's iceoryx2 files.
         #[arg(long)]
         run_id: Option<String>,

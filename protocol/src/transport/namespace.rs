@@ -25,7 +25,7 @@ pub fn run_prefix(transport: &TransportConfig, run: &RunId) -> String {
 pub fn iceoryx2_config(transport: &TransportConfig, run: &RunId) -> IoxConfig {
     let mut config = IoxConfig::default();
     let prefix = run_prefix(transport, run);
-    // Both parts were checked to be short and made of [A-Za-z0-9_-].
+    // Both parts were checked to be short and made of [A-Za-z0-9_-] (the run id without `_`).
     config.global.prefix = FileName::new(prefix.as_bytes()).expect("a checked prefix is a valid file name");
     config
 }
