@@ -19,9 +19,12 @@ use grasp_tests::{binary, repo_root, run_with_watchdog, tiny_training_config};
 /// The script's own watchdog; the test's is a backstop above it.
 const SCRIPT_TIMEOUT_S: u64 = 400;
 
-/// `two_hosts.sh` on a 12-iteration tiny training in `dir`, with `extra` flags.
+/// `two_hosts.sh` on a 40-iteration tiny training in `dir`, with `extra`
+/// flags: long enough that host B's actor, which starts once host A's
+/// tunnel is up, always joins before the end (with 12, a run on a busy
+/// machine once ended on host A's batches alone).
 fn two_hosts(dir: &Path, extra: &[String]) -> (Output, String) {
-    two_hosts_with(dir, &[("ppo.total_iterations", "12")], "12", extra)
+    two_hosts_with(dir, &[("ppo.total_iterations", "40")], "40", extra)
 }
 
 /// `two_hosts.sh` for a host B that is to be kept out: host A trains 40
@@ -100,8 +103,8 @@ fn a_training_across_two_namespaced_hosts_uses_batches_of_both() {
 #[test]
 fn the_tunnels_carry_each_message_on_its_wake_up_not_on_their_poll() {
     let dir = tempfile::tempdir().unwrap();
-    let overrides = [("ppo.total_iterations", "12"), ("tunnel.poll_period_ms", "60000")];
-    let (out, stdout) = two_hosts_with(dir.path(), &overrides, "12", &[]);
+    let overrides = [("ppo.total_iterations", "40"), ("tunnel.poll_period_ms", "60000")];
+    let (out, stdout) = two_hosts_with(dir.path(), &overrides, "40", &[]);
     assert_whole_run(&out, &stdout);
     let lines = lines(&stdout);
     for host in ["a", "b"] {
