@@ -46,7 +46,9 @@ pub enum SoakCheckError {
         source: std::io::Error,
     },
     /// A line is not a sample.
-    #[error("{path}: line {line}: {message} (expected t_s, process, rss_kb, fds, shm_files, iox_files, tab-separated)")]
+    #[error(
+        "{path}: line {line}: {message} (expected t_s, process, rss_kb, fds, shm_files, iox_files, tab-separated)"
+    )]
     Parse {
         /// The file.
         path: PathBuf,
@@ -126,7 +128,8 @@ pub fn check(samples: &[Sample], shm_after_stop: u64) -> SoakVerdict {
     let mut failures = Vec::new();
     let (mut growth_max, mut any) = (f64::NEG_INFINITY, false);
     for (name, ss) in &by_process {
-        let pick = |set: &[f64], f: fn(&Sample) -> f64| median(ss.iter().filter(|s| in_(set, s.t_s)).map(|s| f(s)).collect());
+        let pick =
+            |set: &[f64], f: fn(&Sample) -> f64| median(ss.iter().filter(|s| in_(set, s.t_s)).map(|s| f(s)).collect());
         let (base, last) = (pick(head, |s| s.rss_kb), pick(tail, |s| s.rss_kb));
         let growth = if base > 0.0 { 100.0 * (last - base) / base } else { 0.0 };
         let (fd_base, fd_last) = (pick(head, |s| s.fds), pick(tail, |s| s.fds));
@@ -175,7 +178,14 @@ mod tests {
         (0..20)
             .map(|i| {
                 let t = 5.0 * f64::from(i);
-                Sample { t_s: t, process: "learner".into(), rss_kb: rss(t), fds: fds(t), shm_files: 9.0, iox_files: 20.0 }
+                Sample {
+                    t_s: t,
+                    process: "learner".into(),
+                    rss_kb: rss(t),
+                    fds: fds(t),
+                    shm_files: 9.0,
+                    iox_files: 20.0,
+                }
             })
             .collect()
     }
@@ -188,7 +198,21 @@ mod tests {
     fn a_flat_run_passes_and_its_numbers_are_the_medians_of_the_first_and_last_tenth() {
         // Warm-up (t < 19 s) climbs from 100 MB; after it, flat at 200 MB
         // but for the last sample's 204 (2 %, under the 5 % limit).
-        let v = check(&samples(|t| if t < 19.0 { 100_000.0 + t } else if t >= 95.0 { 204_000.0 } else { 200_000.0 }, |_| 30.0), 0);
+        let v = check(
+            &samples(
+                |t| {
+                    if t < 19.0 {
+                        100_000.0 + t
+                    } else if t >= 95.0 {
+                        204_000.0
+                    } else {
+                        200_000.0
+                    }
+                },
+                |_| 30.0,
+            ),
+            0,
+        );
         assert!(v.failures.is_empty(), "{:?}", v.failures);
         assert_eq!(value(&v, "learner_rss_kb_after_warmup"), "200000");
         // 16 samples after the warm-up: the last tenth is 1 sample.

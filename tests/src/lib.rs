@@ -8,9 +8,9 @@ use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
 
 use grasp_protocol::config::Config;
+use grasp_protocol::run_dir::RunDir;
 use grasp_protocol::transport::namespace::{run_prefix, RunFiles};
 use grasp_protocol::transport::RunId;
-use grasp_protocol::run_dir::RunDir;
 
 /// The repository's root folder.
 pub fn repo_root() -> PathBuf {

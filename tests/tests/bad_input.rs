@@ -6,8 +6,8 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use grasp_tests::{binary, run_with_watchdog, tiny_training_config, unique_run_id, ConfigEdit};
 use grasp_protocol::run_dir::RunDir;
+use grasp_tests::{binary, run_with_watchdog, tiny_training_config, unique_run_id, ConfigEdit};
 
 const LIMIT: Duration = Duration::from_secs(60);
 

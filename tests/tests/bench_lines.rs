@@ -28,10 +28,7 @@ fn every_benchmark_line_runs_in_short_mode_and_prints_a_number() {
 
     let dir = tempfile::tempdir().expect("a temporary folder");
     let bin = binary("ipc-bench").parent().expect("the binaries' folder").to_owned();
-    let out = run_with_watchdog(
-        bench_sh().arg("--short").arg("--bin").arg(&bin).env("TMPDIR", dir.path()),
-        WATCHDOG,
-    );
+    let out = run_with_watchdog(bench_sh().arg("--short").arg("--bin").arg(&bin).env("TMPDIR", dir.path()), WATCHDOG);
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "bench.sh --short failed ({}):\n{stdout}\n{stderr}", out.status);

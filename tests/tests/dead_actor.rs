@@ -9,9 +9,9 @@
 
 use std::time::Duration;
 
+use grasp_protocol::run_dir::RunDir;
 use grasp_tests::{iterations_done, start_actor, start_learner, tiny_training_config, unique_run_id, verify_run};
 use serde_json::Value;
-use grasp_protocol::run_dir::RunDir;
 
 /// Generous for 12 tiny iterations, far below what the retry waits would take (9 × 60 s).
 const LIMIT: Duration = Duration::from_secs(240);
@@ -41,7 +41,8 @@ fn after_kill_9_of_one_actor_the_next_iterations_take_no_retry_wait() {
     assert_eq!(learner.wait(LIMIT), Some(0), "{}", learner.stderr());
     assert_eq!(survivor.wait(LIMIT), Some(0), "{}", survivor.stderr());
 
-    let summary: Value = serde_json::from_str(&std::fs::read_to_string(RunDir::new(&run_dir).summary()).unwrap()).unwrap();
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(RunDir::new(&run_dir).summary()).unwrap()).unwrap();
     eprintln!("killed after iteration {killed_after}; transport counters {}", summary["transport"]);
     assert_eq!(summary["iterations"], 12);
     assert_eq!(summary["transport"]["collect_retries"], 0, "no iteration waited for the dead actor's batches");

@@ -10,12 +10,12 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use grasp_protocol::run_dir::RunDir;
 use grasp_tests::{
     assert_no_shared_memory, cpu_seconds, iterations_done, recorded_iterations, run_shm_files, start_actor,
     start_learner, tiny_training_config, unique_run_id, verify_run, LoggedProcess,
 };
 use serde_json::Value;
-use grasp_protocol::run_dir::RunDir;
 
 const LIMIT: Duration = Duration::from_secs(240);
 
@@ -126,7 +126,8 @@ fn sigterm_to_the_learner_writes_a_final_checkpoint_stops_the_actors_and_leaves_
     let n = recorded_iterations(&run_dir);
     let final_checkpoint = run_dir.join(format!("checkpoints/iteration-{n:08}.json"));
     assert!(final_checkpoint.exists(), "the final checkpoint at iteration {n} was written");
-    let summary: Value = serde_json::from_str(&std::fs::read_to_string(RunDir::new(&run_dir).summary()).unwrap()).unwrap();
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(RunDir::new(&run_dir).summary()).unwrap()).unwrap();
     assert_eq!(summary["stop_reason"], "interrupted");
     assert_stopped(&mut actor, "actor 0");
     assert_no_shared_memory(&config, &run);

@@ -11,11 +11,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+use grasp_protocol::run_dir::RunDir;
 use grasp_tests::{
     assert_no_shared_memory, binary, recorded_iterations, repo_root, tiny_training_config, verify_run, LoggedProcess,
 };
 use serde_json::Value;
-use grasp_protocol::run_dir::RunDir;
 
 const LIMIT: Duration = Duration::from_secs(240);
 
@@ -104,7 +104,11 @@ fn json_lines(path: &PathBuf) -> Vec<Value> {
 fn unit_setting(unit: &str, key: &str) -> String {
     let text = std::fs::read_to_string(repo_root().join("deploy/systemd").join(unit)).expect("the unit file");
     let prefix = format!("{key}=");
-    text.lines().filter_map(|l| l.strip_prefix(&prefix)).last().unwrap_or_else(|| panic!("{unit}: no {key}=")).to_owned()
+    text.lines()
+        .filter_map(|l| l.strip_prefix(&prefix))
+        .last()
+        .unwrap_or_else(|| panic!("{unit}: no {key}="))
+        .to_owned()
 }
 
 #[test]
@@ -195,7 +199,8 @@ fn when_run_local_is_killed_its_learner_and_actors_stop_cleanly_within_seconds()
     eprintln!("after_launcher_kill_all_stopped_s {:.2}", killed.elapsed().as_secs_f64());
 
     // A clean stop: the learner's SIGTERM path (final checkpoint, summary), the actors' reports.
-    let summary: Value = serde_json::from_str(&std::fs::read_to_string(RunDir::new(&run_dir).summary()).unwrap()).unwrap();
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(RunDir::new(&run_dir).summary()).unwrap()).unwrap();
     assert_eq!(summary["stop_reason"], "interrupted", "{summary}");
     let n = recorded_iterations(&run_dir);
     assert!(run_dir.join(format!("checkpoints/iteration-{n:08}.json")).exists(), "the final checkpoint at {n}");

@@ -8,8 +8,8 @@ use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::Path;
 use std::time::Duration;
 
-use grasp_tests::{iterations_done, run_file_prefix, start_actor, start_learner, tiny_training_config, unique_run_id};
 use grasp_protocol::run_dir::RunDir;
+use grasp_tests::{iterations_done, run_file_prefix, start_actor, start_learner, tiny_training_config, unique_run_id};
 
 const LIMIT: Duration = Duration::from_secs(240);
 

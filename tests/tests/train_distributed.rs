@@ -9,6 +9,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use grasp_protocol::evaluation::EvaluationRequest;
+use grasp_protocol::run_dir::RunDir;
 use grasp_protocol::seeds::SeedSet;
 use grasp_protocol::transport::namespace::RunEndMark;
 use grasp_protocol::transport::RunId;
@@ -16,7 +17,6 @@ use grasp_tests::{
     assert_no_shared_memory, binary, run_with_watchdog, tiny_training_config, unique_run_id, wait_with_watchdog,
 };
 use serde_json::Value;
-use grasp_protocol::run_dir::RunDir;
 
 const LIMIT: Duration = Duration::from_secs(240);
 
@@ -362,7 +362,11 @@ fn run_with(dir: &Path, name: &str, overrides: &[(&str, &str)]) -> (Vec<Value>, 
             })
             .collect()
     };
-    (read(RunDir::new(&run_dir).metrics(), "time"), read(RunDir::new(&run_dir).evaluations(), "wall_s"), summary(&run_dir))
+    (
+        read(RunDir::new(&run_dir).metrics(), "time"),
+        read(RunDir::new(&run_dir).evaluations(), "wall_s"),
+        summary(&run_dir),
+    )
 }
 
 #[test]

@@ -88,8 +88,9 @@ impl Cause {
 /// are not probed): `None` if a TCP connection (and the TLS handshake)
 /// succeeds, else why not.
 pub fn probe(endpoint: &str, tls: Option<&TlsFiles>) -> Option<Refusal> {
-    let refusal =
-        |cause: Cause, detail: String| Some(Refusal { endpoint: endpoint.to_owned(), cause: cause.name(), detail, depth: cause.depth() });
+    let refusal = |cause: Cause, detail: String| {
+        Some(Refusal { endpoint: endpoint.to_owned(), cause: cause.name(), detail, depth: cause.depth() })
+    };
     let (protocol, address) = endpoint.split_once('/')?;
     if protocol != "tcp" && protocol != "tls" {
         return None;

@@ -17,9 +17,8 @@ pub struct RunId(String);
 impl RunId {
     /// Checks `id`.
     pub fn new(id: &str) -> Result<Self, RunIdError> {
-        let ok = !id.is_empty()
-            && id.len() <= MAX_RUN_ID_LEN
-            && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-');
+        let ok =
+            !id.is_empty() && id.len() <= MAX_RUN_ID_LEN && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-');
         if ok {
             Ok(Self(id.to_owned()))
         } else {

@@ -30,8 +30,8 @@ use grasp_protocol::transport::cleanup::remove_run_leftovers;
 use grasp_protocol::transport::services::Contract;
 use grasp_protocol::transport::validate::{all_finite, check_batch, check_weights};
 use grasp_protocol::transport::{
-    monotonic_ns, ActorPort, BatchHeader, Control, HostName, LearnerPort, NormaliserStats, RunId, StepEnd, Transition, Wake,
-    WeightsHeader,
+    monotonic_ns, ActorPort, BatchHeader, Control, HostName, LearnerPort, NormaliserStats, RunId, StepEnd, Transition,
+    Wake, WeightsHeader,
 };
 use serde::{Deserialize, Serialize};
 
