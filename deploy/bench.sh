@@ -15,6 +15,10 @@
 # by timed tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+repo="$(pwd)"
+grasp_script=bench.sh
+# shellcheck source=deploy/lib.sh
+source deploy/lib.sh  # grasp_cpu_ticks
 
 config="${GRASP_BENCH_CONFIG:-assets/config/report.toml}"
 bin=""
@@ -169,7 +173,6 @@ tunnel_idle_bench() {
   run="tunnelidle$$"
   port=$((20000 + RANDOM % 20000))
   hz="$(getconf CLK_TCK)"
-  cpu_ticks() { local f; read -ra f <<<"$(cut -d')' -f2- "/proc/$1/stat")"; echo $((f[11] + f[12])); }
   "$bin/grasp-tunnel" --config assets/config/fast.toml --run-id "${run}a" --listen "tcp/127.0.0.1:$port" \
     --ready-file "$dir/a.ready" >"$dir/a.report" 2>"$dir/a.log" &
   pid_a=$!
@@ -184,9 +187,9 @@ tunnel_idle_bench() {
     exit 1
   fi
   sleep 3
-  ticks_a=$(cpu_ticks "$pid_a") ticks_b=$(cpu_ticks "$pid_b")
+  ticks_a=$(grasp_cpu_ticks "$pid_a") ticks_b=$(grasp_cpu_ticks "$pid_b")
   sleep "$seconds"
-  ticks_a=$(($(cpu_ticks "$pid_a") - ticks_a)) ticks_b=$(($(cpu_ticks "$pid_b") - ticks_b))
+  ticks_a=$(($(grasp_cpu_ticks "$pid_a") - ticks_a)) ticks_b=$(($(grasp_cpu_ticks "$pid_b") - ticks_b))
   kill -TERM "$pid_a" "$pid_b" 2>/dev/null || true
   wait "$pid_a" "$pid_b" 2>/dev/null || true
   printf '{"name": "tunnel_idle_cpu_percent", "value": %s, "unit": "%%"}\n' \

@@ -72,14 +72,6 @@ start_actor() {
 # progress KEY: the run's `learner run-progress` value KEY (iterations, checkpoints, ...).
 progress() { "$bin/learner" run-progress --run-dir "$run_dir" | grasp_value_of "$1"; }
 recorded() { progress iterations; }
-# cpu_ticks PID: user + system CPU time of PID in clock ticks (fields 14 and 15 of /proc/PID/stat).
-cpu_ticks() {
-  local stat
-  stat="$(cat "/proc/$1/stat" 2>/dev/null)" || { echo 0; return; }
-  local fields
-  read -ra fields <<<"${stat##*) }"  # the fields after the command name, from field 3 on
-  echo $((fields[11] + fields[12]))
-}
 pause() { local t=$((min_pause + RANDOM % (max_pause - min_pause + 1))); sleep "$((t / 10)).$((t % 10))"; }
 fail() { echo "chaos FAILED: $*"; exit 1; }
 
@@ -114,12 +106,12 @@ while grasp_alive "$grasp_learner_pid"; do
     echo "chaos.sh: kill -9 learner at iteration $(recorded)" >&2
     sleep 1
     declare -a ticks=()
-    for ((i = 0; i < actors; i++)); do ticks[i]=$(cpu_ticks "${grasp_actor_pid[i]}"); done
+    for ((i = 0; i < actors; i++)); do ticks[i]=$(grasp_cpu_ticks "${grasp_actor_pid[i]}"); done
     sleep 2
     alive_while_dead=0
     for ((i = 0; i < actors; i++)); do
       grasp_alive "${grasp_actor_pid[i]}" && alive_while_dead=$((alive_while_dead + 1))
-      used=$(($(cpu_ticks "${grasp_actor_pid[i]}") - ticks[i]))  # over 2 s
+      used=$(($(grasp_cpu_ticks "${grasp_actor_pid[i]}") - ticks[i]))  # over 2 s
       waiting_cpu_max=$(awk -v u="$used" -v hz="$clock_ticks_per_s" -v m="$waiting_cpu_max" \
         'BEGIN { p = 100 * u / hz / 2; printf "%.1f", (p > m ? p : m) }')
     done

@@ -155,6 +155,16 @@ grasp_setup_run() {
   trap grasp_cleanup EXIT
 }
 
+# grasp_cpu_ticks PID: user + system CPU time of PID in clock ticks
+# (fields 14 and 15 of /proc/PID/stat; `getconf CLK_TCK` per second); 0 if
+# PID is gone.
+grasp_cpu_ticks() {
+  local stat fields
+  stat="$(cat "/proc/$1/stat" 2>/dev/null)" || { echo 0; return; }
+  read -ra fields <<<"${stat##*) }"  # the fields after the command name, from field 3 on
+  echo $((fields[11] + fields[12]))
+}
+
 # grasp_clock_ms: sets grasp_now_ms to the wall-clock time in milliseconds.
 grasp_clock_ms() {
   local us="${EPOCHREALTIME/[.,]/}"
