@@ -224,9 +224,18 @@ fn assert_host_b_was_kept_out(out: &std::process::Output, stdout: &str, case: &s
 /// makes the fault, waits until 2 more of host B's batches were used (it
 /// rejoined) and stops the learner with SIGTERM; the run must hold
 /// together (`verify-run`) and host B's actor end on the learner's stop.
+///
+/// Batch queues of 1: regression for host B's tunnel that blocked for good
+/// on its own subscriber when host A's batches queued during the cut came
+/// at once (more than its queue holds) once the link was back; on CI with
+/// queues of 4 it happened now and then, with 1 in every run.
 fn fault_run(fault: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
-    let overrides = [("ppo.total_iterations", "300"), ("tunnel.remote_actor_timeout_s", "3.0")];
+    let overrides = [
+        ("ppo.total_iterations", "300"),
+        ("tunnel.remote_actor_timeout_s", "3.0"),
+        ("transport.batch_queue_per_actor", "1"),
+    ];
     let (out, stdout) = two_hosts_with(dir.path(), &overrides, "300", &["--fault".to_owned(), fault.to_owned()]);
     assert!(out.status.success(), "two_hosts.sh --fault {fault} failed ({:?}):\n{stdout}", out.status);
     assert_eq!(stdout.lines().last(), Some("two_hosts ok"), "{stdout}");

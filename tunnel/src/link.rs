@@ -45,6 +45,12 @@ impl Link {
         self.waker.wake();
     }
 
+    /// Wakes the bridge for another round without counting an arrival:
+    /// a relay that left samples queued ([`crate::relays::publish_subscribe`]).
+    pub fn wake_again(&self) {
+        self.waker.wake();
+    }
+
     /// Arrivals from other hosts so far.
     pub fn remote_wakeups(&self) -> u64 {
         self.remote_wakeups.load(Ordering::Relaxed)

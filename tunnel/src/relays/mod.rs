@@ -131,6 +131,11 @@ impl Ports {
         self.publisher.put(bytes).wait().map_err(|e| e.to_string())
     }
 
+    /// Whether no message from another host is queued.
+    fn is_empty(&self) -> bool {
+        self.subscriber.handler().is_empty()
+    }
+
     /// The next message from another host, if one is queued.
     fn try_recv(&self) -> Result<Option<Sample>, String> {
         self.subscriber.try_recv().map_err(|e| e.to_string())

@@ -2,6 +2,23 @@
 //! header's bytes followed by its payload's, as iceoryx2's zenoh backend
 //! sends it; the receiving tunnel loans a sample of the payload's size
 //! from its publisher and copies both in.
+//!
+//! # At most a buffer's worth per round
+//! iceoryx2's tunnel ingests by calling [`Relay::receive`] until it returns
+//! `None`, sending each sample through its local publisher, whose
+//! subscribers include the tunnel's own (it forwards this host's samples).
+//! That connection holds `subscriber_max_buffer_size` samples and is only
+//! drained at the start of the next round; the publisher blocks while a
+//! subscriber's buffer is full (iceoryx2's default backpressure). So a
+//! burst from another host longer than the buffer (host A's batches queued
+//! during a network cut, arriving at once when the link came back) would
+//! block the tunnel on its own subscriber for good, and zenoh's receiving
+//! thread behind it on the full queue. A relay therefore hands out at most
+//! the service's buffer size per round and then ends the round, waking the
+//! bridge at once for the next one if more is queued.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 
 use iceoryx2::service::builder::{CustomHeaderMarker, CustomPayloadMarker};
 use iceoryx2::service::static_config::StaticConfig;
@@ -12,6 +29,7 @@ use iceoryx2_services_tunnel_backend::types::publish_subscribe::{LoanFn, SampleM
 use zenoh::bytes::ZBytes;
 
 use super::{Builder, CreationError, Ports};
+use crate::link::Link;
 
 /// Carries one publish-subscribe service's samples both ways.
 #[derive(Debug)]
@@ -19,6 +37,12 @@ pub struct Relay<S: Service> {
     /// The service's user header size (bytes).
     header_size: usize,
     ports: Ports,
+    /// Samples handed out per round at most: the service's
+    /// `subscriber_max_buffer_size` (see the module docs).
+    per_round: usize,
+    /// Samples handed out in this round so far.
+    this_round: AtomicUsize,
+    link: Arc<Link>,
     _service: core::marker::PhantomData<S>,
 }
 
@@ -28,8 +52,20 @@ impl<S: Service> RelayBuilder for Builder<'_, S, Relay<S>> {
 
     fn create(self) -> Result<Relay<S>, CreationError> {
         let ports = self.ports(keys::publish_subscribe(self.static_config.service_hash()))?;
-        Ok(Relay { header_size: header_size(self.static_config), ports, _service: core::marker::PhantomData })
+        Ok(Relay {
+            header_size: header_size(self.static_config),
+            ports,
+            per_round: per_round(self.static_config),
+            this_round: AtomicUsize::new(0),
+            link: self.link.clone(),
+            _service: core::marker::PhantomData,
+        })
     }
+}
+
+/// What a round may hand out: what the tunnel's own subscriber can hold.
+fn per_round(static_config: &StaticConfig) -> usize {
+    static_config.publish_subscribe().subscriber_max_buffer_size().max(1)
 }
 
 fn header_size(static_config: &StaticConfig) -> usize {
@@ -85,6 +121,26 @@ impl<S: Service> PublishSubscribeRelay<S> for Relay<S> {
     }
 
     fn receive<LoanError>(&self, loan: &mut LoanFn<'_, S, LoanError>) -> Result<Option<SampleMut<S>>, RelayError> {
+        let handed_out = self.this_round.load(Ordering::Relaxed);
+        if handed_out >= self.per_round {
+            // The round ends here (see the module docs); the rest waits
+            // for the next one, which comes at once.
+            self.this_round.store(0, Ordering::Relaxed);
+            if !self.ports.is_empty() {
+                self.link.wake_again();
+            }
+            return Ok(None);
+        }
+        let taken = self.take(loan);
+        let next = if matches!(taken, Ok(Some(_))) { handed_out + 1 } else { 0 };
+        self.this_round.store(next, Ordering::Relaxed);
+        taken
+    }
+}
+
+impl<S: Service> Relay<S> {
+    /// The next queued message as a loaned sample, if one is queued.
+    fn take<LoanError>(&self, loan: &mut LoanFn<'_, S, LoanError>) -> Result<Option<SampleMut<S>>, RelayError> {
         let Some(message) = self.ports.try_recv().map_err(RelayError::Receive)? else {
             return Ok(None);
         };
