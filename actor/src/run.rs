@@ -409,6 +409,7 @@ impl Actor {
         while !batch.is_full() {
             observation[..dim].copy_from_slice(self.env.observation());
             let obs = &observation[..dim];
+            let privileged = self.env.privileged();
             if let Err(e) = policy.action_mean_std_into(obs, &mut self.scratch, &mut mean, &mut std) {
                 unreachable!("the policy's layout was checked against the config: {e}");
             }
@@ -437,7 +438,7 @@ impl Actor {
             } else {
                 StepEnd::Continues
             };
-            batch.push(obs, action, log_prob, outcome.reward as f32, end)?;
+            batch.push(obs, privileged, action, log_prob, outcome.reward as f32, end)?;
             if outcome.terminal || outcome.truncated {
                 self.report.episodes += 1;
                 self.episode_index += 1;

@@ -32,15 +32,20 @@ fn the_scripted_policy_picks_the_cuboid_and_tracks_the_path() {
     env.reset(11);
     policy.reset(11);
     let mut squared = Vec::new();
+    let mut hold_progress = vec![env.privileged()[3]];
     let end = loop {
         let out = env.step(policy.act(env.observation()));
         squared.push(env.path().distance_m(&env.tool_point()).powi(2));
+        hold_progress.push(env.privileged()[3]);
         if let Some(end) = out.end {
             assert!(out.terminal && !out.truncated);
             break end;
         }
     };
     assert_eq!(end, EpisodeEnd::Success);
+    // The critic's hold timer: 0 at the start, full at the success.
+    assert_eq!((hold_progress[0], *hold_progress.last().unwrap()), (0.0, 1.0), "{hold_progress:?}");
+    assert!(hold_progress.iter().any(|&p| p > 0.0 && p < 1.0), "{hold_progress:?}");
     let rms = (squared.iter().sum::<f64>() / squared.len() as f64).sqrt();
     println!("RMS distance of the tool point from the path: {:.3} mm", rms * 1e3);
     assert!(rms < 0.002, "RMS distance of the tool point from the path: {rms} m");

@@ -186,3 +186,25 @@ fn a_hundred_thousand_drawn_starts_are_served_without_a_crash() {
     eprintln!("{STARTS} starts: {} redraws, {} fixed-scene fallbacks", u.redraws, u.fixed_scene_fallbacks);
     assert!(u.redraws <= STARTS / 100, "more than 1 % of robust.toml's draws are out of reach: {u:?}");
 }
+
+/// The value network's privileged entries are the draw's hidden physics,
+/// and no observation field of any preset is one of them.
+#[test]
+fn the_privileged_entries_are_the_draws_friction_and_mass_and_no_observation_holds_them() {
+    let config = robust();
+    let mut env = Environment::new(&config).unwrap();
+    let seeds = SeedSet::study(11);
+    for i in 0..20 {
+        env.reset(seeds.episode_seed(i));
+        let d = env.draw().clone();
+        let expected = [d.end_effector_friction, d.desk_friction, d.cuboid_mass_kg, 0.0].map(|v| v as f32);
+        assert_eq!(env.privileged(), expected, "episode {i} at its start");
+    }
+    let privileged: Vec<&str> = grasp_protocol::config::PRIVILEGED_FIELDS.iter().map(|(name, _)| *name).collect();
+    assert_eq!(privileged, ["end_effector_friction", "desk_friction", "cuboid_mass_kg", "hold_progress"]);
+    for preset in ObservationPreset::ALL {
+        for field in preset.fields() {
+            assert!(!privileged.contains(&field.name()), "{preset:?} observes {}", field.name());
+        }
+    }
+}

@@ -129,16 +129,19 @@ impl ActorCritic {
         self.policy_head(&self.split().0, obs)
     }
 
-    /// V for normalised observations `[n, observation_dim]`, shape `[n]`.
-    pub fn value_forward(&self, obs: &Tensor) -> Tensor {
-        mlp_forward_parts(&self.split().1, &self.value_layout, obs).squeeze_dim(1)
+    /// V for the value network's inputs `[n, value_input_dim]` (normalised
+    /// observations, then any privileged entries), shape `[n]`.
+    pub fn value_forward(&self, value_inputs: &Tensor) -> Tensor {
+        mlp_forward_parts(&self.split().1, &self.value_layout, value_inputs).squeeze_dim(1)
     }
 
-    /// Both networks on one batch (one split of the parameters).
-    pub fn forward(&self, obs: &Tensor) -> Forward {
+    /// Both networks on one batch (one split of the parameters): the policy
+    /// on normalised observations `obs`, V on `value_inputs` (the same,
+    /// with privileged entries appended for an asymmetric critic).
+    pub fn forward(&self, obs: &Tensor, value_inputs: &Tensor) -> Forward {
         let (policy, value) = self.split();
         let (mean, log_std) = self.policy_head(&policy, obs);
-        Forward { mean, log_std, value: mlp_forward_parts(&value, &self.value_layout, obs).squeeze_dim(1) }
+        Forward { mean, log_std, value: mlp_forward_parts(&value, &self.value_layout, value_inputs).squeeze_dim(1) }
     }
 
     /// The policy's flat weights, as shipped to the actors.

@@ -123,6 +123,7 @@ mod tests {
             actor_id,
             continues_previous: true,
             observations: vec![0.0; n],
+            privileged: Vec::new(),
             actions: vec![0.0; 2 * n],
             log_probs: vec![0.0; n],
             rewards: rewards.to_vec(),

@@ -51,6 +51,12 @@ pub struct Fragment {
     pub continues_previous: bool,
     /// Raw observations `[T, observation_dim]`, row-major.
     pub observations: Vec<f32>,
+    /// The value network's privileged entries of each step's state
+    /// `[T, PRIVILEGED_DIM]` ([`grasp_protocol::config::PRIVILEGED_FIELDS`]),
+    /// or empty when the source has none (the in-process demo); needed only
+    /// with `ppo.value_network.privileged_inputs`. A bootstrap state takes
+    /// its step's entries (see [`grasp_protocol::transport::Transition`]).
+    pub privileged: Vec<f32>,
     /// Sampled, unclipped actions `[T, action_dim]`.
     pub actions: Vec<f32>,
     /// Behaviour log-probabilities of `actions` `[T]`.
@@ -250,10 +256,16 @@ impl Fragment {
         !(self.terminated[t] || self.truncated[t] || t + 1 == self.len())
     }
 
-    /// Checks lengths, flags, bootstraps and finiteness.
-    pub fn check(&self, observation_dim: usize, action_dim: usize) -> Result<(), FragmentError> {
+    /// Checks lengths, flags, bootstraps and finiteness; `privileged_dim`
+    /// is the entries per step the value network needs beyond the
+    /// observation (0 without privileged inputs: any or none are accepted).
+    pub fn check(&self, observation_dim: usize, action_dim: usize, privileged_dim: usize) -> Result<(), FragmentError> {
         let n = self.len();
         let actor_id = self.actor_id;
+        if privileged_dim > 0 && self.privileged.len() != n * privileged_dim {
+            let (expected, found) = (n * privileged_dim, self.privileged.len());
+            return Err(FragmentError::Length { actor_id, what: "privileged", expected, found });
+        }
         let lengths: [(&'static str, usize, usize); 6] = [
             ("observations", self.observations.len(), n * observation_dim),
             ("actions", self.actions.len(), n * action_dim),
@@ -293,6 +305,7 @@ impl Fragment {
             }
         };
         finite("observations", &self.observations)?;
+        finite("privileged", &self.privileged)?;
         finite("actions", &self.actions)?;
         finite("log_probs", &self.log_probs)?;
         finite("rewards", &self.rewards)?;
@@ -312,6 +325,7 @@ mod tests {
             actor_id: 1,
             continues_previous: true,
             observations: vec![0.1, 0.2, 0.3],
+            privileged: Vec::new(),
             actions: vec![0.0; 6],
             log_probs: vec![-1.0; 3],
             rewards: vec![1.0; 3],
@@ -329,22 +343,30 @@ mod tests {
     fn fragments_need_a_bootstrap_exactly_at_truncations_and_an_open_end() {
         let f = fragment();
         assert_eq!(f.steps_needing_bootstrap(), vec![1, 2]);
-        assert_eq!(f.check(1, 2), Ok(()));
+        assert_eq!(f.check(1, 2, 0), Ok(()));
         let mut missing = f.clone();
         missing.bootstraps.pop();
-        assert!(matches!(missing.check(1, 2), Err(FragmentError::Bootstraps { .. })));
+        assert!(matches!(missing.check(1, 2, 0), Err(FragmentError::Bootstraps { .. })));
         let mut terminal_end = f.clone();
         terminal_end.terminated[2] = true;
         assert_eq!(terminal_end.steps_needing_bootstrap(), vec![1]);
-        assert!(matches!(terminal_end.check(1, 2), Err(FragmentError::Bootstraps { .. })));
+        assert!(matches!(terminal_end.check(1, 2, 0), Err(FragmentError::Bootstraps { .. })));
         let mut both = f.clone();
         both.terminated[1] = true;
-        assert_eq!(both.check(1, 2), Err(FragmentError::TerminatedAndTruncated { actor_id: 1, step: 1 }));
+        assert_eq!(both.check(1, 2, 0), Err(FragmentError::TerminatedAndTruncated { actor_id: 1, step: 1 }));
         let mut short = f.clone();
         short.actions.pop();
-        assert!(matches!(short.check(1, 2), Err(FragmentError::Length { what: "actions", .. })));
+        assert!(matches!(short.check(1, 2, 0), Err(FragmentError::Length { what: "actions", .. })));
         let mut nan = f;
         nan.rewards[0] = f32::NAN;
-        assert!(matches!(nan.check(1, 2), Err(FragmentError::NonFinite { what: "rewards", .. })));
+        assert!(matches!(nan.check(1, 2, 0), Err(FragmentError::NonFinite { what: "rewards", .. })));
+        // A privileged critic needs every step's privileged entries.
+        let none = fragment();
+        assert_eq!(
+            none.check(1, 2, 4),
+            Err(FragmentError::Length { actor_id: none.actor_id, what: "privileged", expected: 12, found: 0 })
+        );
+        let given = Fragment { privileged: vec![0.5; 12], ..fragment() };
+        assert_eq!(given.check(1, 2, 4), Ok(()));
     }
 }

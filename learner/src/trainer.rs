@@ -51,6 +51,10 @@ pub struct Targets {
     pub raw_observations: Vec<f32>,
     /// The same, normalised with the current statistics.
     pub normalised_observations: Vec<f32>,
+    /// The value network's inputs `[n, value_input_dim]`: the normalised
+    /// observations, each followed by its privileged entries with
+    /// `ppo.value_network.privileged_inputs` (else the same as above).
+    pub value_inputs: Vec<f32>,
     /// Advantages `[n]`: GAE's, or V-trace's with `ppo.off_policy_correction = "vtrace"`.
     pub advantages: Vec<f64>,
     /// Value targets `[n]`: GAE's returns Â + V_old, or V-trace's v_t.
@@ -216,8 +220,9 @@ impl Learner {
         if batch.is_empty() {
             return Err(IterationError::Empty);
         }
+        let privileged_dim = self.config.ppo.value_input_dim(observation_dim) - observation_dim;
         for f in &batch.fragments {
-            f.check(observation_dim, action_dim)?;
+            f.check(observation_dim, action_dim, privileged_dim)?;
         }
         let ppo = self.config.ppo.clone();
         let n = batch.len();
@@ -245,10 +250,26 @@ impl Learner {
         self.observation_normalisation.normalise_rows(&mut boot_normalised);
         let n_boot = boot_normalised.len() / observation_dim.max(1);
 
-        // V(s_t) for every step and V(s') for every bootstrap observation, one pass.
-        let all_obs = Tensor::from_slice(&[normalised.as_slice(), boot_normalised.as_slice()].concat())
-            .view([(n + n_boot) as i64, observation_dim as i64]);
-        let all_values: Vec<f32> = tch::no_grad(|| crate::model::flat(&self.model.value_forward(&all_obs)));
+        // The value network's inputs: the normalised observation, then with
+        // `ppo.value_network.privileged_inputs` the state's privileged
+        // entries, raw (an asymmetric critic; the policy never sees them). A
+        // bootstrap state takes its step's entries.
+        let (mut step_privileged, mut boot_privileged) = (Vec::new(), Vec::new());
+        if privileged_dim > 0 {
+            for f in &batch.fragments {
+                step_privileged.extend_from_slice(&f.privileged);
+                for b in &f.bootstraps {
+                    boot_privileged.extend_from_slice(&f.privileged[b.step * privileged_dim..][..privileged_dim]);
+                }
+            }
+        }
+        let value_inputs = append_columns(&normalised, observation_dim, &step_privileged, privileged_dim);
+        let boot_value_inputs = append_columns(&boot_normalised, observation_dim, &boot_privileged, privileged_dim);
+
+        // V(s_t) for every step and V(s') for every bootstrap state, one pass.
+        let all_inputs = Tensor::from_slice(&[value_inputs.as_slice(), boot_value_inputs.as_slice()].concat())
+            .view([(n + n_boot) as i64, (observation_dim + privileged_dim) as i64]);
+        let all_values: Vec<f32> = tch::no_grad(|| crate::model::flat(&self.model.value_forward(&all_inputs)));
         let (values, boot_values) = all_values.split_at(n);
 
         // V-trace's target policy: log π(a_t|s_t) of the sampled actions under
@@ -335,6 +356,7 @@ impl Learner {
         Ok(Targets {
             raw_observations: raw,
             normalised_observations: normalised,
+            value_inputs,
             advantages,
             returns,
             old_values,
@@ -362,6 +384,8 @@ impl Learner {
         let Targets {
             raw_observations: raw, normalised_observations: normalised, advantages, returns, old_values, ..
         } = &targets;
+        let value_inputs = &targets.value_inputs;
+        let value_input_dim = ppo.value_input_dim(observation_dim);
         let ev = explained_variance(old_values, returns);
 
         let to_tensor = |v: &[f64]| Tensor::from_slice(v).to_kind(Kind::Float);
@@ -369,6 +393,7 @@ impl Learner {
         let log_probs: Vec<f32> = batch.fragments.iter().flat_map(|f| f.log_probs.iter().copied()).collect();
         let ppo_batch = PpoBatch {
             observations: Tensor::from_slice(normalised).view([n as i64, observation_dim as i64]),
+            value_inputs: Tensor::from_slice(value_inputs).view([n as i64, value_input_dim as i64]),
             actions: Tensor::from_slice(&actions).view([n as i64, action_dim as i64]),
             old_log_probs: Tensor::from_slice(&log_probs),
             advantages: to_tensor(advantages),
@@ -407,4 +432,18 @@ impl Learner {
         };
         Ok((charts, losses))
     }
+}
+
+/// `rows` (`[m, dim]`, row-major) with each row followed by its `extra_dim`
+/// entries of `extra` (`[m, extra_dim]`); `rows` itself when `extra_dim` is 0.
+fn append_columns(rows: &[f32], dim: usize, extra: &[f32], extra_dim: usize) -> Vec<f32> {
+    if extra_dim == 0 {
+        return rows.to_vec();
+    }
+    let mut out = Vec::with_capacity(rows.len() + extra.len());
+    for (row, more) in rows.chunks_exact(dim.max(1)).zip(extra.chunks_exact(extra_dim)) {
+        out.extend_from_slice(row);
+        out.extend_from_slice(more);
+    }
+    out
 }

@@ -55,6 +55,7 @@ fn fragment(
         actor_id: actor,
         continues_previous,
         observations: steps.iter().map(|s| s.0).collect(),
+        privileged: Vec::new(),
         actions: vec![0.0; 2 * n],
         log_probs: vec![-1.0; n],
         rewards: steps.iter().map(|s| s.1).collect(),
@@ -68,26 +69,8 @@ fn fragment(
 /// The targets of [`relu_learner`] for [`every_kind_of_step`].
 fn targets(bootstrap_truncated: bool) -> grasp_learner::trainer::Targets {
     let mut learner = relu_learner(bootstrap_truncated, false);
-    let batch = RolloutBatch { fragments: vec![every_kind_of_step()], episodes: EpisodeStats::default() };
+    let batch = RolloutBatch { fragments: vec![common::every_kind_of_step()], episodes: EpisodeStats::default() };
     learner.compute_targets(&batch).unwrap()
-}
-
-/// One fragment of every kind of step.
-fn every_kind_of_step() -> Fragment {
-    // Steps: 0 (continues), 1 (truncated, bootstrap 0.9), 2 (terminated),
-    // 3 (fragment end, bootstrap 0.5).
-    Fragment {
-        actor_id: 0,
-        continues_previous: true,
-        observations: vec![0.1, 0.2, 0.3, 0.4],
-        actions: vec![0.0; 8],
-        log_probs: vec![-1.0; 4],
-        rewards: vec![1.0, 2.0, 3.0, 4.0],
-        terminated: vec![false, false, true, false],
-        truncated: vec![false, true, false, false],
-        policy_versions: vec![0; 4],
-        bootstraps: vec![Bootstrap { step: 1, observation: vec![0.9] }, Bootstrap { step: 3, observation: vec![0.5] }],
-    }
 }
 
 /// Observations pass through a count-0 normaliser: V(x) = x / sqrt(1 + 1e-8).
@@ -193,7 +176,7 @@ fn vtrace_weighs_each_step_by_the_learners_own_policy_over_the_stored_behaviour_
         learner.config.ppo.off_policy_correction = grasp_protocol::config::OffPolicyCorrection::Vtrace;
         learner
     };
-    let mut on_policy = every_kind_of_step();
+    let mut on_policy = common::every_kind_of_step();
     on_policy.log_probs = own_log_probs(&vtrace_learner(), &on_policy);
     let batch = RolloutBatch { fragments: vec![on_policy.clone()], episodes: EpisodeStats::default() };
     let t = vtrace_learner().compute_targets(&batch).unwrap();

@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use grasp_protocol::config::Config;
+use grasp_protocol::config::{Config, PRIVILEGED_DIM};
 use grasp_protocol::transport::{
     ActorPort, EpisodeSummary, LearnerPort, NormaliserStats, RunId, StepEnd, Wake, WriteBatchError,
     MAX_TRUNCATIONS_PER_BATCH,
@@ -40,6 +40,7 @@ fn truncated_next_observations_arrive_in_order_and_a_batch_holds_at_most_its_tab
             batch
                 .push(
                     &observation,
+                    [0.0; PRIVILEGED_DIM],
                     [0.0, 0.0],
                     -1.0,
                     -1.0,
@@ -47,7 +48,7 @@ fn truncated_next_observations_arrive_in_order_and_a_batch_holds_at_most_its_tab
                 )
                 .unwrap();
         } else {
-            batch.push(&observation, [0.0, 0.0], -1.0, -1.0, StepEnd::Continues).unwrap();
+            batch.push(&observation, [0.0; PRIVILEGED_DIM], [0.0, 0.0], -1.0, -1.0, StepEnd::Continues).unwrap();
         }
     }
     assert_eq!(k, MAX_TRUNCATIONS_PER_BATCH);
@@ -72,9 +73,9 @@ fn truncated_next_observations_arrive_in_order_and_a_batch_holds_at_most_its_tab
     let mut batch = actor.begin_batch(version).unwrap();
     let cut = StepEnd::Truncated { next_observation: &[1.0], episode: episode() };
     for _ in 0..MAX_TRUNCATIONS_PER_BATCH {
-        batch.push(&[0.0], [0.0, 0.0], -1.0, -1.0, cut).unwrap();
+        batch.push(&[0.0], [0.0; PRIVILEGED_DIM], [0.0, 0.0], -1.0, -1.0, cut).unwrap();
     }
-    let err = batch.push(&[0.0], [0.0, 0.0], -1.0, -1.0, cut).unwrap_err();
+    let err = batch.push(&[0.0], [0.0; PRIVILEGED_DIM], [0.0, 0.0], -1.0, -1.0, cut).unwrap_err();
     assert!(matches!(err, WriteBatchError::TooManyTruncations { max: MAX_TRUNCATIONS_PER_BATCH }), "{err}");
     assert!(err.to_string().contains("episode.time_limit_s"), "{err}");
     assert_eq!(batch.len(), MAX_TRUNCATIONS_PER_BATCH);

@@ -6,7 +6,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use grasp_protocol::config::Config;
+use grasp_protocol::config::{Config, PRIVILEGED_DIM};
 use grasp_protocol::transport::namespace::run_prefix;
 use grasp_protocol::transport::node::open_node;
 use grasp_protocol::transport::services::{Contract, RunServices};
@@ -52,7 +52,7 @@ fn regression_the_runs_last_port_to_drop_leaves_nothing_behind() {
     learner.publish_weights(1, 0xabc, &NormaliserStats::default(), &[0.5; 8]).unwrap();
     let version = actor.latest_weights().unwrap().expect("weights arrived").policy_version();
     let mut batch = actor.begin_batch(version).unwrap();
-    batch.push(&[0.1], [0.0, 0.0], -1.0, -1.0, StepEnd::Continues).unwrap();
+    batch.push(&[0.1], [0.0; PRIVILEGED_DIM], [0.0, 0.0], -1.0, -1.0, StepEnd::Continues).unwrap();
     batch.publish(&[0.1]).unwrap();
     assert_eq!(learner.wait(Duration::from_secs(10)).unwrap(), Wake::Events);
     drop(learner.receive().unwrap().expect("a valid batch"));

@@ -4,7 +4,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use grasp_protocol::config::{Config, RewardConfig, MAX_OBSERVATION_DIM};
+use grasp_protocol::config::{Config, RewardConfig, MAX_OBSERVATION_DIM, PRIVILEGED_DIM};
 
 use super::draw::{self, check_ranges, draw, start_pose, Drawn, EpisodeDraw, RangeError};
 use super::observation::{observe, ObservationInputs};
@@ -417,6 +417,18 @@ impl Environment {
             end,
             info: StepInfo { action, status, contacts: moment.contacts },
         }
+    }
+
+    /// What only the learner's value network may see of the current state
+    /// ([`grasp_protocol::config::PRIVILEGED_FIELDS`], in that order): the
+    /// episode's collar and desk friction, the cuboid's mass, and the hold
+    /// timer's progress toward `reward.stable_hold_s`. Never part of
+    /// [`Self::observation`].
+    pub fn privileged(&self) -> [f32; PRIVILEGED_DIM] {
+        let hold = self.reward.stable_hold_s;
+        let progress = if hold > 0.0 { (self.stable_for_s / hold).min(1.0) } else { 0.0 };
+        let draw = self.draw();
+        [draw.end_effector_friction, draw.desk_friction, draw.cuboid_mass_kg, progress].map(|v| v as f32)
     }
 
     /// The definitions applied to the current state.

@@ -2,6 +2,7 @@
 //! preset's observation size, and the observations to bootstrap from at
 //! truncations and at the batch's end.
 
+use grasp_protocol::config::PRIVILEGED_DIM;
 use grasp_protocol::transport::{BatchHeader, EpisodeStats, Transition};
 
 use crate::rollout::{needs_bootstrap, Bootstrap, Fragment};
@@ -15,6 +16,7 @@ pub(super) fn fragment_of(header: &BatchHeader, transitions: &[Transition], dim:
         actor_id: header.actor_id,
         continues_previous: false,
         observations: Vec::with_capacity(n * dim),
+        privileged: Vec::with_capacity(n * PRIVILEGED_DIM),
         actions: Vec::with_capacity(n * 2),
         log_probs: Vec::with_capacity(n),
         rewards: Vec::with_capacity(n),
@@ -28,6 +30,7 @@ pub(super) fn fragment_of(header: &BatchHeader, transitions: &[Transition], dim:
     for (t, tr) in used.iter().enumerate() {
         let (terminated, truncated) = (tr.terminal == 1, tr.truncated == 1);
         f.observations.extend_from_slice(&tr.observation[..dim]);
+        f.privileged.extend_from_slice(&tr.privileged);
         f.actions.extend_from_slice(&tr.action);
         f.log_probs.push(tr.log_prob);
         f.rewards.push(tr.reward);

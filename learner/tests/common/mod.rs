@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use grasp_learner::rollout::{Bootstrap, Fragment};
 use grasp_protocol::config::Config;
 
 /// `assets/config/report.toml`, loaded.
@@ -56,4 +57,24 @@ pub fn train_demo(config: &Path, run_dir: &Path, resume: bool) -> Output {
         c.arg("--resume");
     }
     run(&mut c)
+}
+
+/// One fragment of every kind of step (one-entry observations, no
+/// privileged entries).
+pub fn every_kind_of_step() -> Fragment {
+    // Steps: 0 (continues), 1 (truncated, bootstrap 0.9), 2 (terminated),
+    // 3 (fragment end, bootstrap 0.5).
+    Fragment {
+        actor_id: 0,
+        continues_previous: true,
+        observations: vec![0.1, 0.2, 0.3, 0.4],
+        privileged: Vec::new(),
+        actions: vec![0.0; 8],
+        log_probs: vec![-1.0; 4],
+        rewards: vec![1.0, 2.0, 3.0, 4.0],
+        terminated: vec![false, false, true, false],
+        truncated: vec![false, true, false, false],
+        policy_versions: vec![0; 4],
+        bootstraps: vec![Bootstrap { step: 1, observation: vec![0.9] }, Bootstrap { step: 3, observation: vec![0.5] }],
+    }
 }

@@ -32,7 +32,10 @@ pub use ceiling::CeilingConfig;
 pub use control::ControlConfig;
 pub use episode::EpisodeConfig;
 pub use error::{ConfigLoadError, InvalidValue};
-pub use observation::{ObservationConfig, ObservationField, ObservationPreset, ACTION_DIM, MAX_OBSERVATION_DIM};
+pub use observation::{
+    ObservationConfig, ObservationField, ObservationPreset, ACTION_DIM, MAX_OBSERVATION_DIM, PRIVILEGED_DIM,
+    PRIVILEGED_FIELDS,
+};
 pub use overrides::{OverrideError, Overrides};
 pub use path::PathConfig;
 pub use physics::{PhysicsConfig, MAX_PHYSICS_DT_S};

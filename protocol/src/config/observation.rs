@@ -11,6 +11,21 @@ pub const MAX_OBSERVATION_DIM: usize = 24;
 /// The action's size: (v_y, ω).
 pub const ACTION_DIM: usize = 2;
 
+/// What the learner's value network may see beyond the observation
+/// (`ppo.value_network.privileged_inputs`) and the policy never does: the
+/// episode's hidden physics and the task's hold timer, in this order. Every
+/// batch carries them ([`PRIVILEGED_DIM`] per transition); no observation
+/// preset contains them, so the actors' policy cannot depend on them.
+pub const PRIVILEGED_FIELDS: [(&str, &str); PRIVILEGED_DIM] = [
+    ("end_effector_friction", "the episode's collar (end-effector) friction coefficient"),
+    ("desk_friction", "the episode's desk friction coefficient"),
+    ("cuboid_mass_kg", "the episode's cuboid mass (kg)"),
+    ("hold_progress", "time the cuboid has been held horizontal and still / `reward.stable_hold_s` (0 at a start)"),
+];
+
+/// Entries of [`PRIVILEGED_FIELDS`].
+pub const PRIVILEGED_DIM: usize = 4;
+
 /// Declares [`ObservationField`]: every entry an observation can hold, with
 /// its name (as in traces and docs) and its meaning, in one table.
 macro_rules! observation_fields {

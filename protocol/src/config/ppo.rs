@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::error::InvalidValue;
-use super::observation::ACTION_DIM;
+use super::observation::{ACTION_DIM, PRIVILEGED_DIM};
 use super::validate::{in_range, int_in_range, join, positive, Validate};
 use crate::policy::{
     Activation, MlpLayout, ObservationNormaliser, PolicyLayout, RunningStatistics, StdParameterisation,
@@ -143,7 +143,8 @@ pub struct PolicyNetworkConfig {
     pub log_std_range: [f64; 2],
 }
 
-/// `[ppo.value_network]`: observation → hidden layers → V.
+/// `[ppo.value_network]`: observation (and, if asked, the privileged
+/// entries) → hidden layers → V.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ValueNetworkConfig {
@@ -151,6 +152,11 @@ pub struct ValueNetworkConfig {
     pub hidden_sizes: Vec<u64>,
     /// Nonlinearity after each hidden layer (the report: `relu`).
     pub activation: Activation,
+    /// An asymmetric critic: the value network also sees the
+    /// [`PRIVILEGED_FIELDS`](super::PRIVILEGED_FIELDS) (friction, mass, the hold timer), appended
+    /// raw after the normalised observation. The policy (and so what the
+    /// actors run) is unchanged by it. The report: false.
+    pub privileged_inputs: bool,
 }
 
 /// `[ppo.initialisation]`.
@@ -222,10 +228,17 @@ impl PpoConfig {
         n.enabled.then_some(ObservationNormaliser { statistics, clip: n.clip, epsilon: n.epsilon })
     }
 
+    /// The value network's inputs per sample: the observation's
+    /// `observation_dim` entries, then [`PRIVILEGED_DIM`] more with
+    /// `value_network.privileged_inputs`.
+    pub fn value_input_dim(&self, observation_dim: usize) -> usize {
+        observation_dim + if self.value_network.privileged_inputs { PRIVILEGED_DIM } else { 0 }
+    }
+
     /// The value network's layout for observations of `observation_dim` entries.
     pub fn value_layout(&self, observation_dim: usize) -> MlpLayout {
         MlpLayout {
-            input_dim: observation_dim,
+            input_dim: self.value_input_dim(observation_dim),
             hidden_sizes: self.value_network.hidden_sizes.iter().map(|&h| h as usize).collect(),
             activation: self.value_network.activation,
             output_dim: 1,

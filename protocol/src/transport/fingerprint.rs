@@ -4,7 +4,7 @@
 
 use core::mem::{align_of, offset_of, size_of};
 
-use crate::config::{ObservationPreset, ACTION_DIM, MAX_OBSERVATION_DIM};
+use crate::config::{ObservationPreset, ACTION_DIM, MAX_OBSERVATION_DIM, PRIVILEGED_DIM, PRIVILEGED_FIELDS};
 use crate::evaluation::{EndCounts, EvaluationTotals};
 use crate::hash::Fnv1a64;
 
@@ -25,6 +25,11 @@ pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
     h.write_u64_field(MAX_OBSERVATION_DIM as u64);
     h.write_u64_field(ACTION_DIM as u64);
     h.write_u64_field(MAX_TRUNCATIONS_PER_BATCH as u64);
+    // What each privileged entry means, in order.
+    h.write_u64_field(PRIVILEGED_DIM as u64);
+    for (name, _) in PRIVILEGED_FIELDS {
+        h.write_field(name.as_bytes());
+    }
     h.write_field(preset.name().as_bytes());
     h.write_u64_field(preset.dim() as u64);
     // The entries' order is part of what the policy reads.
@@ -39,7 +44,7 @@ pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
             $( h.write_field(stringify!($field).as_bytes()); h.write_u64_field(offset_of!($t, $field) as u64); )*
         };
     }
-    layout!(Transition; observation, action, log_prob, reward, terminal, truncated, reserved);
+    layout!(Transition; observation, action, log_prob, reward, terminal, truncated, reserved, privileged);
     layout!(EpisodeStats; episodes, successes, return_sum, length_sum_steps);
     layout!(BatchHeader; fingerprint, actor_id, observation_dim, sequence, policy_version, transitions, truncations,
         episodes, final_observation, loan_time_ns, truncated_next_observations, send_time_ns, port_id, host);
@@ -73,9 +78,9 @@ mod tests {
     /// dimension or [`PROTOCOL_VERSION`] fails here until the pin is
     /// updated, so none goes unnoticed.
     const PINNED: [(ObservationPreset, u64); 3] = [
-        (ObservationPreset::Report, 0x2e93_355c_a1f2_333b),
-        (ObservationPreset::Full, 0x2e65_aba0_6e63_6d9a),
-        (ObservationPreset::Robust, 0x83b1_4c84_a234_f5c7),
+        (ObservationPreset::Report, 0x0856_c3a5_d421_69af),
+        (ObservationPreset::Full, 0xd6aa_ea35_ee2a_1588),
+        (ObservationPreset::Robust, 0xda68_e466_5f9f_c4bf),
     ];
 
     #[test]
@@ -101,8 +106,8 @@ mod tests {
     fn layouts_have_no_implicit_padding() {
         // Every byte of a message is a named field: nothing uninitialised
         // crosses the process boundary.
-        assert_eq!(size_of::<Transition>(), 4 * (MAX_OBSERVATION_DIM + ACTION_DIM + 2) + 4);
-        assert_eq!(size_of::<Transition>(), 116);
+        assert_eq!(size_of::<Transition>(), 4 * (MAX_OBSERVATION_DIM + ACTION_DIM + 2) + 4 + 4 * PRIVILEGED_DIM);
+        assert_eq!(size_of::<Transition>(), 132);
         assert_eq!(size_of::<EpisodeStats>(), 24);
         assert_eq!(
             size_of::<BatchHeader>(),

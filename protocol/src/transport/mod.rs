@@ -53,7 +53,7 @@
 //! // The actor writes a batch in place and publishes it.
 //! let mut batch = actor.begin_batch(weights.policy_version()).unwrap();
 //! while !batch.is_full() {
-//!     batch.push(&[0.1], [0.2, -0.3], -1.2, -1.0, StepEnd::Continues).unwrap();
+//!     batch.push(&[0.1], [0.0; grasp_protocol::config::PRIVILEGED_DIM], [0.2, -0.3], -1.2, -1.0, StepEnd::Continues).unwrap();
 //! }
 //! batch.publish(&[0.1]).unwrap();
 //!
@@ -67,7 +67,7 @@
 //! // Batches from weights the learner has not published are rejected
 //! // and counted, not returned.
 //! let mut batch = actor.begin_batch(7).unwrap();
-//! batch.push(&[0.1], [0.0, 0.0], -1.0, -1.0, StepEnd::Continues).unwrap();
+//! batch.push(&[0.1], [0.0; grasp_protocol::config::PRIVILEGED_DIM], [0.0, 0.0], -1.0, -1.0, StepEnd::Continues).unwrap();
 //! batch.publish(&[0.1]).unwrap();
 //! assert!(learner.receive().unwrap().is_none());
 //! assert_eq!(learner.stats().rejected.get(RejectKind::FuturePolicy), 1);

@@ -25,7 +25,7 @@ use std::time::Duration;
 
 use anyhow::{bail, ensure, Context, Result};
 use clap::{Parser, Subcommand};
-use grasp_protocol::config::{Config, ACTION_DIM};
+use grasp_protocol::config::{Config, ACTION_DIM, PRIVILEGED_DIM};
 use grasp_protocol::transport::cleanup::remove_run_leftovers;
 use grasp_protocol::transport::services::Contract;
 use grasp_protocol::transport::validate::{all_finite, check_batch, check_weights};
@@ -489,7 +489,7 @@ fn ipc_batch_actor(config: &Config, run: &RunId) -> Result<()> {
         let t0 = monotonic_ns();
         let mut batch = port.begin_batch(version)?;
         for (obs, action, log_prob, reward) in &steps {
-            batch.push(obs, *action, *log_prob, *reward, StepEnd::Continues)?;
+            batch.push(obs, [0.0; PRIVILEGED_DIM], *action, *log_prob, *reward, StepEnd::Continues)?;
         }
         let t1 = monotonic_ns();
         batch.publish(&final_observation)?;

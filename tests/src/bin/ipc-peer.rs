@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use anyhow::{bail, ensure, Result};
 use clap::{Parser, Subcommand};
-use grasp_protocol::config::{Config, MAX_OBSERVATION_DIM};
+use grasp_protocol::config::{Config, MAX_OBSERVATION_DIM, PRIVILEGED_DIM};
 use grasp_protocol::transport::cleanup::{node_census, remove_run_leftovers};
 use grasp_protocol::transport::namespace::iceoryx2_config;
 use grasp_protocol::transport::services::{self, Contract};
@@ -246,7 +246,7 @@ fn actor(config: &Config, run: &RunId, id: u32, batches: u64, pause: Duration) -
             } else {
                 StepEnd::Continues
             };
-            batch.push(&obs, [0.1, -0.2], -1.5, -1.0, end)?;
+            batch.push(&obs, [0.0; PRIVILEGED_DIM], [0.1, -0.2], -1.5, -1.0, end)?;
         }
         let sequence = batch.publish(&obs)?;
         emit(json!({"event": "published", "sequence": sequence}));

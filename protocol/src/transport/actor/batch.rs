@@ -9,7 +9,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::sample_mut_uninit::SampleMutUninit;
 
 use super::ActorPort;
-use crate::config::{ACTION_DIM, MAX_OBSERVATION_DIM};
+use crate::config::{ACTION_DIM, MAX_OBSERVATION_DIM, PRIVILEGED_DIM};
 use crate::transport::clock::{monotonic_ns, realtime_ns};
 use crate::transport::error::{LoanBatchError, PublishBatchError, WriteBatchError};
 use crate::transport::messages::{BatchHeader, EpisodeStats, Transition, MAX_TRUNCATIONS_PER_BATCH};
@@ -109,11 +109,14 @@ impl BatchWriter<'_> {
     }
 
     /// Writes one step in place: the observation it was chosen from (the
-    /// preset's dimension), the unclipped action sample, its log-probability
-    /// under the batch's policy, the reward, and how the step ended.
+    /// preset's dimension), the privileged entries of that state (for the
+    /// learner's value network only, [`crate::config::PRIVILEGED_FIELDS`]),
+    /// the unclipped action sample, its log-probability under the batch's
+    /// policy, the reward, and how the step ended.
     pub fn push(
         &mut self,
         observation: &[f32],
+        privileged: [f32; PRIVILEGED_DIM],
         action: [f32; ACTION_DIM],
         log_prob: f32,
         reward: f32,
@@ -159,6 +162,7 @@ impl BatchWriter<'_> {
             (*t).terminal = terminal;
             (*t).truncated = truncated;
             (*t).reserved = [0; 2];
+            (*t).privileged = privileged;
         }
         self.len += 1;
         Ok(())

@@ -10,11 +10,15 @@
 //!   entry k for the batch's k-th truncated step (the next transition
 //!   already starts the new episode). Cut-offs are rare (one per episode at
 //!   most), so the header holds them instead of every transition carrying
-//!   a mostly empty observation: a transition is 84 bytes, not 148;
+//!   a mostly empty observation: a transition is 132 bytes, not 228;
 //! - the fragment's last step, if neither terminal nor truncated, continues
 //!   in the actor's next batch: the observation it led to is
 //!   [`BatchHeader::final_observation`];
 //! - a terminal step (`terminal = 1`) bootstraps from 0.
+//!
+//! A bootstrap state's [`Transition::privileged`] entries are its step's:
+//! the episode's friction and mass do not change within it, and the hold
+//! timer is at most one control period behind.
 //!
 //! Unused entries of `truncated_next_observations` are zero. Observations are the
 //! environment's scaled observation (`[observation]` scales), before the
@@ -24,7 +28,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{ACTION_DIM, MAX_OBSERVATION_DIM};
+use crate::config::{ACTION_DIM, MAX_OBSERVATION_DIM, PRIVILEGED_DIM};
 
 use super::host::HostName;
 
@@ -51,6 +55,10 @@ pub struct Transition {
     pub truncated: u8,
     /// Zero; keeps the layout free of implicit padding.
     pub reserved: [u8; 2],
+    /// What only the learner's value network may see, at the state the
+    /// action was chosen in ([`crate::config::PRIVILEGED_FIELDS`]); never
+    /// part of the observation.
+    pub privileged: [f32; PRIVILEGED_DIM],
 }
 
 impl Transition {
@@ -63,6 +71,7 @@ impl Transition {
         terminal: 0,
         truncated: 0,
         reserved: [0; 2],
+        privileged: [0.0; PRIVILEGED_DIM],
     };
 
     /// True if an episode ended at this step (terminal or truncated).
