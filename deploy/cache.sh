@@ -79,6 +79,15 @@ grasp_cache_close() {
   printf '%s\n' "$grasp_cache_dest"
 }
 
+# numpy, which every pinned Python folder here needs and grasp_pip_cache
+# adds to each (one pin for all): the x86-64 Linux wheels for CPython 3.11
+# to 3.14, in requirements-file form.
+grasp_numpy_requirement='numpy==2.4.6 \
+  --hash=sha256:89cd468399cfd2504718f0ba50e410dca55a170b61a02ad92bb18c8a65186e93 \
+  --hash=sha256:90f9849678c75fe7afa2d348ac842c168b0a4d3d61919687216dfc547976d853 \
+  --hash=sha256:a7830bab239b79cda9c08c2da014761cafb48da6150e1da17ac06283f43b6089 \
+  --hash=sha256:a2c306dea656c12c68f51f4cea133cbe78ca7435eb28c735eac1d3ebe73be6e8'
+
 # grasp_pip_cache KIND VERSION LABEL SIZE NEEDED_FOR WHEELS CHECK
 #   <REQUIREMENTS: installs pinned wheels for this python3 with pip into the
 # cache folder KIND-VERSION-cpXY (XY: the python3 on PATH, which must be
@@ -93,7 +102,8 @@ grasp_cache_close() {
 #                  PYTHONPATH; it must succeed before the folder is complete
 #   REQUIREMENTS   stdin: the requirements file, every package pinned by
 #                  version and sha256 (pip --no-deps --require-hashes
-#                  --only-binary=:all: --target)
+#                  --only-binary=:all: --target); numpy is added
+#                  ($grasp_numpy_requirement)
 grasp_pip_cache() {
   local kind="$1" version="$2" label="$3" size="$4" needed_for="$5" wheels="$6" check="$7"
   local python tag
@@ -120,7 +130,7 @@ grasp_pip_cache() {
     exit 1
   fi
 
-  cat >"$work/requirements.txt"
+  { cat; printf '%s\n' "$grasp_numpy_requirement"; } >"$work/requirements.txt"
 
   echo "$grasp_script: installing $label (about $size) into $work" >&2
   PIP_ROOT_USER_ACTION=ignore "$python" -m pip install --quiet --disable-pip-version-check --no-deps --require-hashes --only-binary=:all: \

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The README's test command: sets up what the tests need on first use
-# (CPU libtorch and TensorBoard's event reader in a per-user cache, the
+# (CPU libtorch, TensorBoard's event reader and ONNX Runtime in a per-user cache, the
 # workspace's binaries), then runs every test of the workspace. Later runs
 # reuse what is already there.
 set -euo pipefail
@@ -12,6 +12,9 @@ source deploy/env.sh
 # TensorBoard's own event reader, pinned (learner/tests/tensorboard.rs reads the event files with it).
 GRASP_TENSORBOARD_READER="$(deploy/tensorboard.sh)"
 export GRASP_TENSORBOARD_READER
+# ONNX Runtime, pinned (learner/tests/onnx_export.rs runs exported policies with it).
+GRASP_ONNXRUNTIME="$(deploy/peer/onnxruntime.sh)"
+export GRASP_ONNXRUNTIME
 
 echo "test.sh: building the binaries the end-to-end tests start" >&2
 cargo build --workspace --bins --locked

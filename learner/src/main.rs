@@ -187,14 +187,26 @@ enum Command {
     },
     /// Writes the policy part of a checkpoint (network weights, log-std,
     /// observation normaliser; no optimiser state) to a file that
-    /// `actor eval --policy` loads, as the files in assets/policies/ are made.
+    /// `actor eval --policy` loads, as the files in assets/policies/ are
+    /// made; with --onnx, also (or only) the deterministic policy as an ONNX
+    /// model: raw observation in, the action the actor applies out
+    /// (normaliser folded in, clipped to the config's `[control]` limits).
+    #[command(group = clap::ArgGroup::new("what").required(true).multiple(true).args(["output", "onnx"]))]
     ExportPolicy {
-        /// A checkpoint, `RUN_DIR/checkpoints/iteration-*.safetensors`.
+        /// A checkpoint, `RUN_DIR/checkpoints/iteration-*.safetensors`, or
+        /// a policy file (assets/policies/*.safetensors).
         #[arg(long)]
         checkpoint: PathBuf,
         /// The policy file to write.
         #[arg(long)]
-        output: PathBuf,
+        output: Option<PathBuf>,
+        /// The ONNX model to write (needs --config: its action limits).
+        #[arg(long, requires = "config")]
+        onnx: Option<PathBuf>,
+        /// The config the policy was trained with (`[control]`'s action
+        /// limits; its policy layout must be the policy's).
+        #[arg(long)]
+        config: Option<PathBuf>,
     },
     /// Draws the friction sweep's JSON lines (`actor sweep`, collected by
     /// `deploy/sweep.sh`) as a PNG: success rate, the tool's progress along
@@ -402,9 +414,24 @@ fn execute(command: Command) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::ExportPolicy { checkpoint, output } => {
-            let snapshot = grasp_protocol::policy::PolicySnapshot::load(&checkpoint)?;
-            snapshot.save(&output)?;
+        Command::ExportPolicy { checkpoint, output, onnx, config } => {
+            let snapshot = match &config {
+                // The policy must be the config's: same layout, same fingerprint.
+                Some(config_path) => {
+                    let config = Config::load(config_path)?;
+                    let expected = config.ppo.policy_layout(config.observation.preset.dim());
+                    grasp_protocol::policy::PolicySnapshot::load_expecting(&checkpoint, &expected)?
+                }
+                None => grasp_protocol::policy::PolicySnapshot::load(&checkpoint)?,
+            };
+            if let Some(output) = &output {
+                snapshot.save(output)?;
+            }
+            if let (Some(onnx), Some(config_path)) = (&onnx, &config) {
+                let control = Config::load(config_path)?.control;
+                let limits = [control.max_tool_speed_y_m_s, control.max_angular_speed_rad_s];
+                grasp_learner::onnx::export(&snapshot, &limits, onnx)?;
+            }
             Ok(())
         }
         Command::PlotSweep { input, output } => {

@@ -16,11 +16,7 @@
 //! message Summary.Value { string tag = 1; float simple_value = 2; }
 //! ```
 //!
-//! Wire format: each field is a key varint `field_number << 3 | wire_type`
-//! and its value: wire type 0 a varint (7 bits a byte, low group first, high
-//! bit set on all but the last byte), 1 eight bytes little-endian (double),
-//! 2 a varint length and that many bytes (string, message), 5 four bytes
-//! little-endian (float).
+//! The wire format's encoding is [`crate::protobuf`]'s.
 
 /// What an event carries.
 #[derive(Debug, Clone, Copy)]
@@ -31,28 +27,7 @@ pub enum What<'a> {
     Scalars(&'a [(String, f32)]),
 }
 
-const VARINT: u8 = 0;
-const FIXED64: u8 = 1;
-const LENGTH_DELIMITED: u8 = 2;
-const FIXED32: u8 = 5;
-
-fn key(field: u8, wire_type: u8, out: &mut Vec<u8>) {
-    out.push(field << 3 | wire_type);
-}
-
-fn varint(mut v: u64, out: &mut Vec<u8>) {
-    while v >= 0x80 {
-        out.push((v as u8) | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
-}
-
-fn bytes(field: u8, b: &[u8], out: &mut Vec<u8>) {
-    key(field, LENGTH_DELIMITED, out);
-    varint(b.len() as u64, out);
-    out.extend_from_slice(b);
-}
+use crate::protobuf::{bytes, key, varint, FIXED32, FIXED64, LENGTH_DELIMITED, VARINT};
 
 /// Appends the serialised `Event { wall_time, step, what }` to `out`.
 pub fn encode_event(wall_time_s: f64, step: i64, what: What<'_>, out: &mut Vec<u8>) {
