@@ -21,10 +21,9 @@
 # (give it again with --resume: the actors do not read the record); --bin DIR takes the
 # learner and actor binaries from DIR instead of building release ones.
 #
-# While the learner runs, an actor that ends with any status but 0 (killed,
-# crashed, or 3: no learner) is started again with the same id, as the
-# systemd units do: after 1 s, then 2, 4, ... up to 30 s; the wait is 1 s
-# again once an actor ran 60 s. Each restart is logged on stderr and in the
+# While the learner runs, an actor that ends with any status but 0 or 2
+# (killed, crashed, or 3: no learner) is started again with the same id
+# (see "Restarts" below). Each restart is logged on stderr and in the
 # actor's log. Ctrl-C, SIGTERM or a lost terminal stop every process cleanly
 # and remove the run's shared memory; if this script is killed, the learner
 # and actors get SIGTERM (--exit-with-parent) and stop cleanly by themselves.
