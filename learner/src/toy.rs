@@ -11,6 +11,7 @@
 //! 0.05 of the target pays +1 and terminates; after 40 steps the episode is
 //! truncated (not terminal: the learner bootstraps).
 
+use grasp_protocol::config::PRIVILEGED_DIM;
 use grasp_protocol::policy::PolicySnapshot;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -131,6 +132,9 @@ impl RolloutSource for PointReachSource {
                 let log_prob = dist.log_prob(&action);
                 let (reward, terminated, truncated) = env.step(&action);
                 f.observations.extend_from_slice(&obs);
+                // The point world hides nothing from its policy: a critic
+                // with privileged inputs gets zeros.
+                f.privileged.extend_from_slice(&[0.0; PRIVILEGED_DIM]);
                 f.actions.extend_from_slice(&action);
                 f.log_probs.push(log_prob);
                 f.rewards.push(reward);
