@@ -393,7 +393,8 @@ impl Learner {
         let log_probs: Vec<f32> = batch.fragments.iter().flat_map(|f| f.log_probs.iter().copied()).collect();
         let ppo_batch = PpoBatch {
             observations: Tensor::from_slice(normalised).view([n as i64, observation_dim as i64]),
-            value_inputs: Tensor::from_slice(value_inputs).view([n as i64, value_input_dim as i64]),
+            value_inputs: (value_input_dim > observation_dim)
+                .then(|| Tensor::from_slice(value_inputs).view([n as i64, value_input_dim as i64])),
             actions: Tensor::from_slice(&actions).view([n as i64, action_dim as i64]),
             old_log_probs: Tensor::from_slice(&log_probs),
             advantages: to_tensor(advantages),

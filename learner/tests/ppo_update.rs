@@ -84,7 +84,7 @@ fn batch(samples: &[Sample]) -> PpoBatch {
     let n = samples.len() as i64;
     PpoBatch {
         observations: column(&|s| s.x).view([n, 1]),
-        value_inputs: column(&|s| s.x).view([n, 1]),
+        value_inputs: None,
         actions: Tensor::from_slice(&samples.iter().flat_map(|s| s.action.map(|a| a as f32)).collect::<Vec<_>>())
             .view([n, 2]),
         old_log_probs: column(&|s| log_prob(&THETA0, s) - s.ratio.ln()),

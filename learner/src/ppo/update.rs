@@ -26,10 +26,12 @@ pub struct PpoBatch {
     /// Observations normalised with the learner's current statistics
     /// `[n, observation_dim]` (at lag 0 the actors' inputs exactly).
     pub observations: Tensor,
-    /// The value network's inputs `[n, value_input_dim]`: `observations`,
-    /// each row followed by its privileged entries with
-    /// `ppo.value_network.privileged_inputs` (an asymmetric critic).
-    pub value_inputs: Tensor,
+    /// The value network's inputs `[n, value_input_dim]` where they are not
+    /// `observations` themselves: each observation row followed by its
+    /// privileged entries with `ppo.value_network.privileged_inputs` (an
+    /// asymmetric critic); `None` without (V reads `observations`, and no
+    /// second copy is shuffled).
+    pub value_inputs: Option<Tensor>,
     /// The sampled (unclipped) actions `[n, action_dim]`.
     pub actions: Tensor,
     /// log μ(a|s), the behaviour log-probability the actor stored when it
@@ -148,19 +150,16 @@ pub fn ppo_update(
         // Gather the epoch's permutation once; minibatches are then slices of it.
         let permutation = Tensor::from_slice(&indices);
         let shuffled = |t: &Tensor| t.index_select(0, &permutation);
-        let (e_obs, e_value_inputs, e_actions, e_old_log_probs) = (
-            shuffled(&batch.observations),
-            shuffled(&batch.value_inputs),
-            shuffled(&batch.actions),
-            shuffled(&batch.old_log_probs),
-        );
+        let (e_obs, e_actions, e_old_log_probs) =
+            (shuffled(&batch.observations), shuffled(&batch.actions), shuffled(&batch.old_log_probs));
+        let e_value_inputs = batch.value_inputs.as_ref().map(shuffled);
         let (e_returns, e_old_values, e_advantages) =
             (shuffled(&batch.returns), shuffled(&batch.old_values), shuffled(&batch.advantages));
         for (number, start) in (0..n).step_by(minibatch).enumerate() {
             let len = minibatch.min(n - start);
             let slice = |t: &Tensor| t.narrow(0, start as i64, len as i64);
-            let (obs, value_inputs) = (slice(&e_obs), slice(&e_value_inputs));
-            let (actions, old_log_probs) = (slice(&e_actions), slice(&e_old_log_probs));
+            let (obs, actions, old_log_probs) = (slice(&e_obs), slice(&e_actions), slice(&e_old_log_probs));
+            let value_inputs = e_value_inputs.as_ref().map_or_else(|| obs.shallow_clone(), slice);
             let (returns, old_values) = (slice(&e_returns), slice(&e_old_values));
             let mut advantages = slice(&e_advantages);
 
