@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The README's test command: sets up what the tests need on first use
-# (CPU libtorch, TensorBoard's event reader and ONNX Runtime in a per-user cache, the
-# workspace's binaries), then runs every test of the workspace. Later runs
-# reuse what is already there.
+# (CPU libtorch, TensorBoard's event reader, ONNX Runtime, maturin and
+# Gymnasium in a per-user cache; grasp_env's wheel; the workspace's
+# binaries), then runs every test of the workspace. Later runs reuse what is
+# already there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -15,6 +16,10 @@ export GRASP_TENSORBOARD_READER
 # ONNX Runtime, pinned (learner/tests/onnx_export.rs runs exported policies with it).
 GRASP_ONNXRUNTIME="$(deploy/peer/onnxruntime.sh)"
 export GRASP_ONNXRUNTIME
+
+# grasp_env, the Python package (tests/tests/python_env.rs), in the dev profile: it reuses the tests' build.
+GRASP_PYTHON_ENV="$(deploy/python.sh --profile dev)"
+export GRASP_PYTHON_ENV
 
 echo "test.sh: building the binaries the end-to-end tests start" >&2
 cargo build --workspace --bins --locked

@@ -98,6 +98,11 @@ impl Recorder {
         Self::default()
     }
 
+    /// What was recorded so far.
+    pub fn recording(&self) -> &Recording {
+        &self.recording
+    }
+
     /// What was recorded.
     pub fn into_recording(self) -> Recording {
         self.recording
@@ -174,6 +179,29 @@ impl Recording {
             }
         }
         s.0.is_finite().then_some(((s.0 - margin_m, s.1 + margin_m), (z.0 - margin_m, z.1 + margin_m)))
+    }
+
+    /// The last frame of the last episode as RGB pixels (row-major, 3 bytes
+    /// a pixel, `config`'s size), at the scale that fits everything recorded
+    /// so far (what a Gymnasium environment's `render()` returns).
+    pub fn draw_last_frame(&self, config: &RenderConfig) -> Result<Vec<u8>, RenderError> {
+        let (s, z) = self.extent(config.margin_m).ok_or(RenderError::Empty)?;
+        let episode = self.episodes.last().ok_or(RenderError::Empty)?;
+        let frame = episode.frames.last().ok_or(RenderError::Empty)?;
+        let (w, h) = (config.width_px as u32, config.height_px as u32);
+        let view = Viewport::fit(w, h, s, z);
+        let mut rgb = vec![0u8; 3 * w as usize * h as usize];
+        let trace: Vec<PlanePoint> = episode.frames.iter().map(|f| f.tool_point).collect();
+        let n = self.episodes.len();
+        let caption = Caption {
+            time_s: frame.time_s,
+            episode_return: frame.episode_return,
+            episode: (n, n),
+            seed: episode.seed,
+            outcome: episode.end.as_ref().map(outcome_label),
+        };
+        draw_frame(&mut rgb, &view, &frame.shapes, &episode.path, &trace, &caption)?;
+        Ok(rgb)
     }
 
     /// Draws every frame at one scale and encodes the GIF: each frame shown
