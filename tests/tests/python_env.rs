@@ -100,3 +100,53 @@ fn render_gives_rgb_frames_and_the_episode_as_a_gif() {
 fn bad_input_is_a_python_error_naming_its_cause() {
     run_case("bad_input", None);
 }
+
+/// ONNX Runtime's folder: `GRASP_ONNXRUNTIME` (`deploy/test.sh` sets it), or
+/// what `deploy/peer/onnxruntime.sh` provides.
+fn onnxruntime_folder() -> String {
+    if let Ok(folder) = std::env::var("GRASP_ONNXRUNTIME") {
+        return folder;
+    }
+    let out =
+        run_with_watchdog(&mut Command::new(repo_root().join("deploy/peer/onnxruntime.sh")), Duration::from_secs(1200));
+    assert!(out.status.success(), "deploy/peer/onnxruntime.sh failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).expect("a path").trim().to_owned()
+}
+
+#[test]
+fn the_readmes_python_example_runs_the_committed_robust_policy_through_onnx_runtime() {
+    let example = repo_root().join("python/examples/onnx_episode.py");
+    let code = std::fs::read_to_string(&example).unwrap();
+    let readme = std::fs::read_to_string(repo_root().join("README.md")).unwrap();
+    assert!(readme.contains(&code), "README.md does not show {} as it is", example.display());
+    assert!(code.lines().count() <= 12, "the example grew past ten lines or so");
+
+    // Its paths are relative: run it where assets/ and robust.onnx are.
+    let dir = tempfile::tempdir().unwrap();
+    std::os::unix::fs::symlink(repo_root().join("assets"), dir.path().join("assets")).unwrap();
+    let out = run_with_watchdog(
+        Command::new(binary("learner"))
+            .args(["export-policy", "--checkpoint"])
+            .arg(repo_root().join("assets/policies/robust.safetensors"))
+            .arg("--config")
+            .arg(config_path("robust.toml"))
+            .arg("--onnx")
+            .arg(dir.path().join("robust.onnx")),
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "export-policy failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    let out = run_with_watchdog(
+        Command::new("python3")
+            .arg("-S")
+            .arg(&example)
+            .current_dir(dir.path())
+            .env("PYTHONPATH", format!("{}:{}", python_path(), onnxruntime_folder())),
+        Duration::from_secs(300),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "the example failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    // Study seed 7's first episode: the committed policy picks it (actor eval agrees).
+    assert!(stdout.starts_with("success "), "{stdout}");
+    let gif = std::fs::read(dir.path().join("episode.gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+}
