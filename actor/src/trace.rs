@@ -17,7 +17,8 @@
 //! | `cuboid_pose` | the cuboid's centre and orientation |
 //! | `observation` | the observation after the step, one key per entry in the preset's order (`ObservationPreset::fields`: names and meanings in the observation table of docs/simulation.md) |
 //! | `reward` | the step's reward (Table 1) |
-//! | `info.action` | `{"v_y_m_s", "omega_rad_s"}` as applied, after clipping |
+//! | `info.action` | `{"v_y_m_s", "omega_rad_s"}`: the step's action, clipped to `[control]`'s limits |
+//! | `info.action_in_effect` | the action in effect at the step's end (an earlier one while `control.action_delay_s` holds it back) |
 //! | `info.contacts` | `{"cuboid_end_effector", "cuboid_desk", "cuboid_arm"}` |
 //! | `info.status` | the task's definitions: `on_end_effector`, `fallen`, `horizontal`, ... |
 //! | `terminal`, `truncated`, `end` | whether and why the episode ended here |

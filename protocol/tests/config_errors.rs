@@ -344,3 +344,24 @@ fn a_run_ended_grace_longer_than_the_learners_timeout_is_refused_naming_both() {
     let err = load_variant(dir.path(), &text).unwrap_err().to_string();
     assert!(err.contains("training.run_ended_grace_s") && err.contains("60"), "{err}");
 }
+
+#[test]
+fn the_control_loops_keys_are_checked_and_named() {
+    let dir = tempfile::tempdir().unwrap();
+    for (from, to, key) in [
+        ("action_delay_s = 0.0", "action_delay_s = -0.01", "control.action_delay_s"),
+        ("action_delay_s = 0.0", "action_delay_s = 2.0", "control.action_delay_s"),
+        (
+            "joint_acceleration_limit_rad_s2 = 0.0",
+            "joint_acceleration_limit_rad_s2 = -1.0",
+            "control.joint_acceleration_limit_rad_s2",
+        ),
+        ("noise_std = 0.0", "noise_std = -0.1", "observation.noise_std"),
+    ] {
+        let text = report_text().replace(from, to);
+        assert_ne!(text, report_text(), "{from} is not in report.toml");
+        let err = load_variant(dir.path(), &text).unwrap_err();
+        let message = err.to_string();
+        assert!(matches!(err, ConfigLoadError::Invalid { .. }) && message.contains(key), "{to}: {message}");
+    }
+}

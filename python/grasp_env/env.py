@@ -56,7 +56,7 @@ class GraspEnv(gymnasium.Env):
     episode of the set.
 
     ``info``: at a reset the episode's seed, set, index and draw (friction,
-    cuboid, path); at a step the applied action, the task's status and
+    cuboid, path); at a step the clipped action and the one in effect, the task's status and
     contacts, and at the end ``outcome`` ("success", "fell", "time_limit",
     "physics_blow_up", "invalid_action"), ``episode_return``,
     ``episode_length`` and the draw.

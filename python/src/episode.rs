@@ -102,12 +102,13 @@ impl Episode {
         .to_string()
     }
 
-    /// What a step's `info` holds, as JSON: the applied action, the task's
+    /// What a step's `info` holds, as JSON: the step's clipped action and the one in effect, the task's
     /// status and contacts, and at the end the outcome, return and length.
     pub fn step_info(&self, outcome: &StepOutcome) -> String {
         let mut info = json!({
             "episode_seed": self.choice.seed,
-            "action_applied": outcome.info.action,
+            "action": outcome.info.action,
+            "action_in_effect": outcome.info.action_in_effect,
             "status": outcome.info.status,
             "contacts": outcome.info.contacts,
         });

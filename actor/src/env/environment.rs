@@ -7,10 +7,11 @@ use rand_chacha::ChaCha8Rng;
 use grasp_protocol::config::{Config, RewardConfig, MAX_OBSERVATION_DIM, PRIVILEGED_DIM};
 
 use super::draw::{self, check_ranges, draw, start_pose, Drawn, EpisodeDraw, RangeError};
+use super::noise::ObservationNoise;
 use super::observation::{observe, ObservationInputs};
 use super::reward::{horizontal_potential, table1_reward, Verdict};
 use super::task::{assess, CuboidStatus};
-use crate::control::{Action, PlannedPath, ResolvedRateController};
+use crate::control::{Action, ActionDelay, JointSpeedRamp, PlannedPath, ResolvedRateController};
 use crate::robot::{solve_ik, DescriptionError, IkError, IkSettings, Kinematics, RobotDescription, NUM_JOINTS};
 use crate::scene::{BodyState, ContactFlags, Scene, SceneError, SceneTemplate, ServoGains};
 
@@ -53,8 +54,11 @@ pub enum EpisodeEnd {
 /// What a step reports besides reward and flags: enough for a trace line.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct StepInfo {
-    /// The action as applied, after clipping.
+    /// The step's action, clipped to `[control]`'s limits.
     pub action: Action,
+    /// The action in effect at the step's end: the step's own, or an earlier
+    /// one while `control.action_delay_s` holds it back.
+    pub action_in_effect: Action,
     /// The cuboid's status after the step.
     pub status: CuboidStatus,
     /// The cuboid's contacts after the step.
@@ -111,6 +115,12 @@ pub struct Environment {
     fixed_scene: Config,
     /// Draws the arm could not serve, over this environment's life.
     unservable: UnservableDraws,
+    /// Actions given and not yet in effect (`control.action_delay_s`).
+    delay: ActionDelay,
+    /// The joint speeds the servos follow (`control.joint_acceleration_limit_rad_s2`).
+    ramp: JointSpeedRamp,
+    /// This episode's observation noise (`observation.noise_std`).
+    noise: ObservationNoise,
 }
 
 /// Drawn starts the arm could not serve (out of the IK's reach, or a joint
@@ -187,6 +197,9 @@ impl Environment {
             joint_limits_rad: limits,
             fixed_scene,
             unservable: UnservableDraws::default(),
+            delay: ActionDelay::new(config.control.action_delay_s, config.dt_s()),
+            ramp: JointSpeedRamp::new(config.control.joint_acceleration_limit_rad_s2),
+            noise: ObservationNoise::new(config.observation.noise_std, 0),
         };
         env.reset(0);
         Ok(env)
@@ -227,6 +240,9 @@ impl Environment {
         };
         self.scene.place_cuboid(&cuboid);
         self.steps = 0;
+        self.delay.reset();
+        self.ramp.reset();
+        self.noise = ObservationNoise::new(self.config.observation.noise_std, seed);
         self.stable_for_s = 0.0;
         self.z0_m = cuboid.translation.z;
         let moment = self.read_moment();
@@ -365,24 +381,9 @@ impl Environment {
             );
         }
         let action = self.controller.clip(raw_action);
-        let q = self.scene.joint_angles();
-        let qd = self.controller.command(&q, action, period);
-        // The joint servos' reference moves at the commanded speed, substep by
-        // substep, never more than servo_max_lag_rad from the joint itself.
-        let dt = self.config.dt_s();
-        let lag = self.config.control.servo_max_lag_rad;
-        for _ in 0..self.config.physics.substeps_per_control_step {
-            let q = self.scene.joint_angles();
-            for i in 0..NUM_JOINTS {
-                self.servo_reference_rad[i] = (self.servo_reference_rad[i] + qd[i] * dt).clamp(q[i] - lag, q[i] + lag);
-            }
-            self.scene.drive_joints(&self.servo_reference_rad, &qd, &self.servo);
-            self.scene.step();
-            if self.scene.quarantined() {
-                let reason = "rapier quarantined a body whose state went non-finite".to_owned();
-                tracing::warn!(step = self.steps, %reason, "physics blow-up; episode ends as a failure");
-                return self.finish_early(EpisodeEnd::PhysicsBlowUp { reason }, true, action);
-            }
+        if let Err(reason) = self.actuate(action) {
+            tracing::warn!(step = self.steps, %reason, "physics blow-up; episode ends as a failure");
+            return self.finish_early(EpisodeEnd::PhysicsBlowUp { reason }, true, action);
         }
         if !self.scene.all_finite() {
             let reason = "a body's pose or velocity is not finite".to_owned();
@@ -415,7 +416,7 @@ impl Environment {
             terminal,
             truncated: time_up,
             end,
-            info: StepInfo { action, status, contacts: moment.contacts },
+            info: StepInfo { action, action_in_effect: self.delay.in_effect(), status, contacts: moment.contacts },
         }
     }
 
@@ -461,7 +462,12 @@ impl Environment {
             terminal,
             truncated: !terminal,
             end: Some(end),
-            info: StepInfo { action, status, contacts: ContactFlags::default() },
+            info: StepInfo {
+                action,
+                action_in_effect: self.delay.in_effect(),
+                status,
+                contacts: ContactFlags::default(),
+            },
         }
     }
 
@@ -481,6 +487,7 @@ impl Environment {
             contacts: m.contacts,
         };
         observe(&self.config.observation, &inputs, &mut self.observation);
+        self.noise.apply(&self.config.observation, &mut self.observation);
     }
 }
 
@@ -504,6 +511,9 @@ fn blank_status() -> CuboidStatus {
         distance_to_tool_point_m: f64::NAN,
     }
 }
+
+#[path = "actuation.rs"]
+mod actuation;
 
 #[cfg(test)]
 #[path = "redraw_tests.rs"]

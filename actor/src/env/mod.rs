@@ -2,6 +2,7 @@
 
 mod draw;
 mod environment;
+mod noise;
 mod observation;
 mod reward;
 mod task;

@@ -44,6 +44,17 @@ pub struct ControlConfig {
     /// Largest lag of a joint behind its servo reference (rad): the reference
     /// is held within this of the joint, so a blocked arm does not wind up.
     pub servo_max_lag_rad: f64,
+    /// How fast the commanded joint speeds may change (rad/s², every joint),
+    /// as the acceleration argument of UR's `speedj(qd, a, t)` bounds it: each
+    /// physics step moves the speeds the servos follow toward the resolved-rate
+    /// controller's by at most this × the step. 0: no bound (they change at
+    /// once, as before the key existed).
+    pub joint_acceleration_limit_rad_s2: f64,
+    /// The time from an observation to the moment the action that answers it
+    /// takes effect (s), rounded to whole physics steps: until then the
+    /// previous action stays in effect (the first episode step's: standing
+    /// still). Inside the control period or across it. 0: at once.
+    pub action_delay_s: f64,
 }
 
 impl Validate for ControlConfig {
@@ -60,6 +71,8 @@ impl Validate for ControlConfig {
         in_range(p, "servo_stiffness_per_s2", self.servo_stiffness_per_s2, 0.0, 1e9)?;
         in_range(p, "servo_damping_per_s", self.servo_damping_per_s, 1e-3, 1e9)?;
         in_range(p, "servo_max_lag_rad", self.servo_max_lag_rad, 1e-6, 1.0)?;
+        in_range(p, "joint_acceleration_limit_rad_s2", self.joint_acceleration_limit_rad_s2, 0.0, 1000.0)?;
+        in_range(p, "action_delay_s", self.action_delay_s, 0.0, 1.0)?;
         Ok(())
     }
 }

@@ -104,6 +104,27 @@ observation_fields! {
     CuboidLength => "cuboid_length", "the cuboid's nominal length / `offset_scale_m`";
 }
 
+impl ObservationField {
+    /// Whether the entry is measured on the robot (and so noisy under
+    /// `observation.noise_std`): the tool's and the cuboid's poses and
+    /// velocities. The path's parameters and the cuboid's nominal size are
+    /// what the work cell planned (exact), the contact flags are 0 or 1.
+    pub const fn is_measured(self) -> bool {
+        !matches!(
+            self,
+            Self::TouchingEndEffector
+                | Self::TouchingDesk
+                | Self::PathCurvature
+                | Self::PathDirection
+                | Self::PathYaw
+                | Self::PathVertexOffsetX
+                | Self::PathVertexOffsetY
+                | Self::CuboidSide
+                | Self::CuboidLength
+        )
+    }
+}
+
 /// Which observation vector the environment produces.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -226,6 +247,12 @@ pub struct ObservationConfig {
     pub velocity_scale_m_s: f64,
     /// Relative angular velocities are divided by this (rad/s).
     pub angular_velocity_scale_rad_s: f64,
+    /// Standard deviation of the Gaussian noise on every measured entry
+    /// ([`ObservationField::is_measured`]), in the observation's units (each
+    /// entry already divided by its scale), drawn anew every step from the
+    /// episode's seed. What the work cell knows exactly (the path, the
+    /// cuboid's nominal size) and the contact flags carry none. 0: exact.
+    pub noise_std: f64,
 }
 
 impl Validate for ObservationConfig {
@@ -235,6 +262,7 @@ impl Validate for ObservationConfig {
         positive(p, "offset_scale_m", self.offset_scale_m)?;
         positive(p, "velocity_scale_m_s", self.velocity_scale_m_s)?;
         positive(p, "angular_velocity_scale_rad_s", self.angular_velocity_scale_rad_s)?;
+        super::validate::in_range(p, "noise_std", self.noise_std, 0.0, 1.0)?;
         Ok(())
     }
 }

@@ -1,0 +1,122 @@
+//! The robot's control loop around the policy (`[control]`'s
+//! `action_delay_s` and `joint_acceleration_limit_rad_s2`, `[observation]`'s
+//! `noise_std`). At 0 every episode is what it was before the keys existed:
+//! `fixed_scene.rs`'s pinned hashes hold them.
+
+mod common;
+
+use grasp_actor::env::{Environment, StepOutcome};
+use grasp_protocol::config::{Config, ObservationPreset};
+
+/// Actions that change every step (m/s, rad/s), within the fast preset's limits.
+fn actions(steps: usize) -> Vec<[f64; 2]> {
+    (0..steps).map(|k| [0.1 + 0.02 * (k % 5) as f64, 2.0 - 0.3 * (k % 7) as f64]).collect()
+}
+
+/// Runs `actions` from the reset of `seed`; every step's outcome and joint
+/// angles (stopping early at an episode's end).
+fn run(config: &Config, seed: u64, actions: &[[f64; 2]]) -> Vec<(StepOutcome, [f64; 6], Vec<f32>)> {
+    let mut env = Environment::new(config).unwrap();
+    env.reset(seed);
+    let mut out = Vec::new();
+    for a in actions {
+        let o = env.step(*a);
+        let end = o.end.is_some();
+        out.push((o, env.scene().joint_angles(), env.observation().to_vec()));
+        if end {
+            break;
+        }
+    }
+    out
+}
+
+#[test]
+fn a_delay_of_one_control_period_shifts_every_action_by_one_step() {
+    let base = common::fast_config();
+    let mut delayed = base.clone();
+    delayed.control.action_delay_s = base.physics.control_period_s;
+    let given = actions(12);
+    let late = run(&delayed, 3, &given);
+    // The same episode without a delay, each action one step later (standing still first).
+    let shifted: Vec<[f64; 2]> = std::iter::once([0.0, 0.0]).chain(given.iter().copied()).take(given.len()).collect();
+    let at_once = run(&base, 3, &shifted);
+    assert_eq!(late.len(), at_once.len());
+    for (k, ((l, lq, lobs), (n, nq, nobs))) in late.iter().zip(&at_once).enumerate() {
+        assert_eq!(lq, nq, "step {k}: the joints differ");
+        assert_eq!(lobs, nobs, "step {k}: the observations differ");
+        assert_eq!(l.reward, n.reward, "step {k}");
+        // The trace shows it: the action in effect is the previous step's.
+        assert_eq!(l.info.action_in_effect, n.info.action, "step {k}");
+        assert_eq!(l.info.action.v_y_m_s, given[k][0], "step {k}: the step's own action is still reported");
+    }
+}
+
+#[test]
+fn a_delay_inside_the_period_takes_effect_mid_step() {
+    let base = common::fast_config();
+    let mut half = base.clone();
+    half.control.action_delay_s = 0.5 * base.physics.control_period_s;
+    let given = actions(6);
+    let mid = run(&half, 3, &given);
+    let at_once = run(&base, 3, &given);
+    let mut whole = base.clone();
+    whole.control.action_delay_s = base.physics.control_period_s;
+    let late = run(&whole, 3, &given);
+    for (k, step) in mid.iter().enumerate() {
+        assert_eq!(
+            step.0.info.action_in_effect, step.0.info.action,
+            "step {k}: by the step's end its action is in effect"
+        );
+    }
+    assert_ne!(mid[2].1, at_once[2].1, "half a period's delay changed nothing");
+    assert_ne!(mid[2].1, late[2].1, "half a period's delay is a whole period's");
+}
+
+#[test]
+fn the_acceleration_bound_ramps_the_joints_from_standing_still() {
+    let base = common::fast_config();
+    let mut bounded = base.clone();
+    bounded.control.joint_acceleration_limit_rad_s2 = 1.0;
+    let mut env = Environment::new(&bounded).unwrap();
+    env.reset(3);
+    let mut free = Environment::new(&base).unwrap();
+    free.reset(3);
+    // Full turn speed for one control step (50 ms): the free wrist turns at
+    // once; the bounded joints reach at most 1 rad/s² × 50 ms = 0.05 rad/s.
+    env.step([0.0, 3.0]);
+    free.step([0.0, 3.0]);
+    let speed = |e: &Environment| e.scene().joint_velocities().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(speed(&free) > 1.0, "the free arm turns at {} rad/s", speed(&free));
+    assert!(speed(&env) < 0.06, "a bounded joint reached {} rad/s in 50 ms at 1 rad/s²", speed(&env));
+}
+
+#[test]
+fn noise_touches_only_measured_entries_leaves_the_physics_alone_and_follows_the_seed() {
+    let base = Config::load(&common::repo().join("assets/config/robust.toml")).unwrap();
+    let mut noisy = base.clone();
+    noisy.observation.noise_std = 0.05;
+    let given = actions(8);
+    let exact = run(&base, 11, &given);
+    let a = run(&noisy, 11, &given);
+    let b = run(&noisy, 11, &given);
+    assert_eq!(
+        a.iter().map(|s| &s.2).collect::<Vec<_>>(),
+        b.iter().map(|s| &s.2).collect::<Vec<_>>(),
+        "not a function of the seed"
+    );
+    let other = run(&noisy, 12, &given);
+    assert_ne!(a[0].2, other[0].2);
+    let fields = ObservationPreset::Robust.fields();
+    let mut noisy_entries = 0;
+    for (k, (n, e)) in a.iter().zip(&exact).enumerate() {
+        assert_eq!(n.1, e.1, "step {k}: noise moved the arm (only the policy's view may change)");
+        for (i, field) in fields.iter().enumerate() {
+            if field.is_measured() {
+                noisy_entries += usize::from(n.2[i] != e.2[i]);
+            } else {
+                assert_eq!(n.2[i], e.2[i], "step {k}: {} is not measured but was noisy", field.name());
+            }
+        }
+    }
+    assert!(noisy_entries > 8 * 10, "only {noisy_entries} measured entries differed");
+}
