@@ -3,7 +3,7 @@
 
 use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest, EvaluationTotals};
 
-use crate::env::{Environment, EpisodeEnd, StepOutcome};
+use crate::env::{Environment, EpisodeEnd, JointPeaks, StepOutcome};
 use crate::policy::Policy;
 use crate::trace::TraceWriter;
 
@@ -48,6 +48,27 @@ impl EpisodeObserver for TraceWriter {
         _: f64,
     ) -> std::io::Result<()> {
         self.write_step(episode, seed, env, outcome)
+    }
+}
+
+/// Gathers the peak joint speeds and accelerations over an evaluation's
+/// episodes (`actor eval`'s `joint_peaks`).
+#[derive(Debug, Default)]
+pub struct PeakGatherer {
+    /// The largest of every episode's peaks.
+    pub peaks: JointPeaks,
+}
+
+impl EpisodeObserver for PeakGatherer {
+    fn episode_started(&mut self, _episode: u64, _seed: u64, _env: &Environment) -> std::io::Result<()> {
+        Ok(())
+    }
+
+    fn step(&mut self, _: u64, _: u64, env: &Environment, outcome: &StepOutcome, _: f64) -> std::io::Result<()> {
+        if outcome.end.is_some() {
+            self.peaks.merge(env.joint_peaks());
+        }
+        Ok(())
     }
 }
 

@@ -2,7 +2,8 @@
 //!
 //! - `actor eval --config FILE --policy scripted|zero|random|WEIGHTS_FILE --episodes N --seed S [--trace FILE]
 //!   [--render FILE.gif]` prints one JSON object: episodes, successes, success_rate, mean_return, mean_length, the
-//!   sums they come from and how the episodes ended (`grasp_protocol::evaluation::EvaluationTotals`);
+//!   sums they come from and how the episodes ended (`grasp_protocol::evaluation::EvaluationTotals`), and
+//!   `joint_peaks`: the largest joint speeds and accelerations of any physics step, beside the URDF's speed limits;
 //!   `--render` draws the episodes, one after another, as an animated GIF (`grasp_actor::render`).
 //! - `actor ceiling --config FILE --out VERDICTS.jsonl [--try-policy FILE]... [--judge FILE] [--tries N]` searches
 //!   each draw of the final evaluation for a controller that picks it and prints the ceiling and its table by
@@ -30,7 +31,7 @@ use clap::{Parser, Subcommand};
 
 use grasp_actor::ceiling::{search, slices, CeilingError, NamedPolicy};
 use grasp_actor::env::{EnvError, Environment};
-use grasp_actor::eval::{evaluate_observed, EpisodeObserver};
+use grasp_actor::eval::{evaluate_observed, EpisodeObserver, PeakGatherer};
 use grasp_actor::policy::{LearnedPolicy, Policy, RandomPolicy, ScriptedPolicy, ZeroPolicy};
 use grasp_actor::render::Recorder;
 use grasp_actor::run::{ActorRunError, ActorSettings, RunEnd};
@@ -343,7 +344,8 @@ fn run(command: Command) -> anyhow::Result<()> {
             };
             tracing::info!(episodes, seed, "evaluating");
             let request = EvaluationRequest::first(SeedSet::study(seed), u64::from(episodes));
-            let mut observers: Vec<&mut dyn EpisodeObserver> = Vec::new();
+            let mut peaks = PeakGatherer::default();
+            let mut observers: Vec<&mut dyn EpisodeObserver> = vec![&mut peaks];
             if let Some(w) = writer.as_mut() {
                 observers.push(w);
             }
@@ -357,7 +359,13 @@ fn run(command: Command) -> anyhow::Result<()> {
             if let Some((path, file, recorder)) = render_file {
                 write_render(path, file, recorder, &config)?;
             }
-            println!("{}", serde_json::to_string(&report)?);
+            let mut json = serde_json::to_value(report)?;
+            json["joint_peaks"] = serde_json::json!({
+                "speed_rad_s": peaks.peaks.speed_rad_s,
+                "acceleration_rad_s2": peaks.peaks.acceleration_rad_s2,
+                "speed_limits_rad_s": env.joint_speed_limits_rad_s(),
+            });
+            println!("{json}");
             Ok(())
         }
         Command::Run { config, run_id, actor_id, seed, solver_iterations, host } => {

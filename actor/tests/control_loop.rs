@@ -120,3 +120,32 @@ fn noise_touches_only_measured_entries_leaves_the_physics_alone_and_follows_the_
     }
     assert!(noisy_entries > 8 * 10, "only {noisy_entries} measured entries differed");
 }
+
+#[test]
+fn the_joint_peaks_follow_the_physics_steps_and_the_acceleration_bound_lowers_them() {
+    let base = common::fast_config();
+    let mut bounded = base.clone();
+    bounded.control.joint_acceleration_limit_rad_s2 = 5.0;
+    let peaks = |config: &Config| {
+        let mut env = Environment::new(config).unwrap();
+        env.reset(3);
+        assert_eq!(env.joint_peaks().speed_rad_s, [0.0; 6], "a reset starts at rest");
+        for _ in 0..3 {
+            env.step([0.0, 3.0]);
+        }
+        let speeds = env.scene().joint_velocities();
+        let p = *env.joint_peaks();
+        for i in 0..6 {
+            assert!(p.speed_rad_s[i] >= speeds[i].abs(), "joint {i}: the peak is below the last speed");
+        }
+        p
+    };
+    let (free, slow) = (peaks(&base), peaks(&bounded));
+    // Unbounded, the wrist reaches its commanded speed within a physics step.
+    assert!(free.acceleration_rad_s2[5] > 100.0, "{free:?}");
+    assert!(slow.acceleration_rad_s2[5] < free.acceleration_rad_s2[5] / 4.0, "{slow:?} against {free:?}");
+    // 150 ms at 5 rad/s² reach 0.75 rad/s; the simulated joint follows its
+    // ramped command to within the servo's slack.
+    assert!(slow.acceleration_rad_s2[5] < 1.2 * 5.0, "{slow:?}");
+    assert!(slow.speed_rad_s[5] < 0.8, "wrist 3 reached {} rad/s in 150 ms at 5 rad/s²", slow.speed_rad_s[5]);
+}

@@ -40,6 +40,7 @@ impl Environment {
             if self.scene.quarantined() {
                 return Err("rapier quarantined a body whose state went non-finite".to_owned());
             }
+            self.peaks.record(&self.scene.joint_velocities(), dt);
         }
         Ok(())
     }

@@ -9,6 +9,7 @@ use grasp_protocol::config::{Config, RewardConfig, MAX_OBSERVATION_DIM, PRIVILEG
 use super::draw::{self, check_ranges, draw, start_pose, Drawn, EpisodeDraw, RangeError};
 use super::noise::ObservationNoise;
 use super::observation::{observe, ObservationInputs};
+use super::peaks::{JointPeaks, PeakWatch};
 use super::reward::{horizontal_potential, table1_reward, Verdict};
 use super::task::{assess, CuboidStatus};
 use crate::control::{Action, ActionDelay, JointSpeedRamp, PlannedPath, ResolvedRateController};
@@ -121,6 +122,10 @@ pub struct Environment {
     ramp: JointSpeedRamp,
     /// This episode's observation noise (`observation.noise_std`).
     noise: ObservationNoise,
+    /// This episode's peak joint speeds and accelerations.
+    peaks: PeakWatch,
+    /// The robot description's joint speed limits (rad/s).
+    joint_speed_limits_rad_s: [f64; NUM_JOINTS],
 }
 
 /// Drawn starts the arm could not serve (out of the IK's reach, or a joint
@@ -200,6 +205,8 @@ impl Environment {
             delay: ActionDelay::new(config.control.action_delay_s, config.dt_s()),
             ramp: JointSpeedRamp::new(config.control.joint_acceleration_limit_rad_s2),
             noise: ObservationNoise::new(config.observation.noise_std, 0),
+            peaks: PeakWatch::default(),
+            joint_speed_limits_rad_s: std::array::from_fn(|i| robot.joints[i].max_velocity_rad_s),
         };
         env.reset(0);
         Ok(env)
@@ -242,6 +249,7 @@ impl Environment {
         self.steps = 0;
         self.delay.reset();
         self.ramp.reset();
+        self.peaks.reset();
         self.noise = ObservationNoise::new(self.config.observation.noise_std, seed);
         self.stable_for_s = 0.0;
         self.z0_m = cuboid.translation.z;
@@ -418,6 +426,17 @@ impl Environment {
             end,
             info: StepInfo { action, action_in_effect: self.delay.in_effect(), status, contacts: moment.contacts },
         }
+    }
+
+    /// The episode's peak joint speeds and accelerations so far, sampled
+    /// every physics step.
+    pub fn joint_peaks(&self) -> &JointPeaks {
+        self.peaks.peaks()
+    }
+
+    /// The robot description's joint speed limits, base to wrist 3 (rad/s).
+    pub fn joint_speed_limits_rad_s(&self) -> [f64; NUM_JOINTS] {
+        self.joint_speed_limits_rad_s
     }
 
     /// What only the learner's value network may see of the current state
