@@ -94,7 +94,7 @@ fn the_acceleration_bound_ramps_the_joints_from_standing_still() {
 fn noise_touches_only_measured_entries_leaves_the_physics_alone_and_follows_the_seed() {
     let base = Config::load(&common::repo().join("assets/config/robust.toml")).unwrap();
     let mut noisy = base.clone();
-    noisy.observation.noise_std = 0.05;
+    noisy.randomisation.as_mut().unwrap().observation_noise_std = [0.05, 0.05];
     let given = actions(8);
     let exact = run(&base, 11, &given);
     let a = run(&noisy, 11, &given);
@@ -148,4 +148,33 @@ fn the_joint_peaks_follow_the_physics_steps_and_the_acceleration_bound_lowers_th
     // ramped command to within the servo's slack.
     assert!(slow.acceleration_rad_s2[5] < 1.2 * 5.0, "{slow:?}");
     assert!(slow.speed_rad_s[5] < 0.8, "wrist 3 reached {} rad/s in 150 ms at 5 rad/s²", slow.speed_rad_s[5]);
+}
+
+#[test]
+fn randomisation_draws_the_delay_and_the_noise_per_episode_after_everything_else() {
+    let base = Config::load(&common::repo().join("assets/config/robust.toml")).unwrap();
+    let mut drawn = base.clone();
+    let r = drawn.randomisation.as_mut().unwrap();
+    r.action_delay_s = [0.01, 0.03];
+    r.observation_noise_std = [0.0, 0.02];
+    let mut env = Environment::new(&drawn).unwrap();
+    let mut fixed = Environment::new(&base).unwrap();
+    let mut delays = Vec::new();
+    for seed in 0..20 {
+        env.reset(seed);
+        fixed.reset(seed);
+        let (d, f) = (env.draw().clone(), fixed.draw().clone());
+        assert!((0.01..=0.03).contains(&d.action_delay_s) && (0.0..=0.02).contains(&d.observation_noise_std), "{d:?}");
+        assert_eq!((f.action_delay_s, f.observation_noise_std), (0.0, 0.0));
+        // Drawn last: the scene's own draws are those of the fixed ranges.
+        assert_eq!(
+            (d.end_effector_friction, d.cuboid_size_m, d.path.clone(), d.cuboid_offset_m),
+            (f.end_effector_friction, f.cuboid_size_m, f.path.clone(), f.cuboid_offset_m),
+            "seed {seed}"
+        );
+        delays.push(d.action_delay_s);
+    }
+    delays.sort_by(f64::total_cmp);
+    delays.dedup();
+    assert_eq!(delays.len(), 20, "the delay is not drawn anew each episode");
 }

@@ -365,3 +365,26 @@ fn the_control_loops_keys_are_checked_and_named() {
         assert!(matches!(err, ConfigLoadError::Invalid { .. }) && message.contains(key), "{to}: {message}");
     }
 }
+
+/// With `[randomisation]` the episode draws the delay and the noise: a value
+/// in `[control]` or `[observation]` would be ignored, so it is refused with
+/// the key that takes it.
+#[test]
+fn a_delay_set_beside_randomisation_is_refused_naming_the_range_that_draws_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let robust =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/robust.toml")).unwrap();
+    let text = robust.replace("action_delay_s = 0.0", "action_delay_s = 0.02");
+    assert_ne!(text, robust);
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(
+        message.contains("control.action_delay_s") && message.contains("randomisation.action_delay_s"),
+        "{message}"
+    );
+    let text = robust.replace("noise_std = 0.0", "noise_std = 0.01");
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(
+        message.contains("observation.noise_std") && message.contains("randomisation.observation_noise_std"),
+        "{message}"
+    );
+}

@@ -37,6 +37,12 @@ pub struct EpisodeDraw {
     pub cuboid_yaw_offset_rad: f64,
     /// True when drawn from `[randomisation]`; false for the fixed scene.
     pub randomised: bool,
+    /// The episode's action delay (s): `[randomisation]`'s draw, else
+    /// `control.action_delay_s`.
+    pub action_delay_s: f64,
+    /// The episode's observation noise (std, the observation's units):
+    /// `[randomisation]`'s draw, else `observation.noise_std`.
+    pub observation_noise_std: f64,
 }
 
 /// An episode's draw with the path it plans.
@@ -67,6 +73,15 @@ impl Drawn {
 /// A uniform draw from `[lo, hi]` (exactly `lo` when `lo == hi`).
 fn uniform(rng: &mut ChaCha8Rng, [lo, hi]: [f64; 2]) -> f64 {
     lo + (hi - lo) * rng.random::<f64>()
+}
+
+/// `lo` for a range `[lo, lo]` (without a draw), else a uniform draw from it.
+fn fixed_or_uniform(rng: &mut ChaCha8Rng, [lo, hi]: [f64; 2]) -> f64 {
+    if lo == hi {
+        lo
+    } else {
+        uniform(rng, [lo, hi])
+    }
 }
 
 /// The fixed scene's spot: where `[path]`'s vertex is.
@@ -149,6 +164,12 @@ pub fn draw(config: &Config, rng: &mut ChaCha8Rng) -> Drawn {
         rng.random_range(-1.0..=1.0) * noise,
         rng.random_range(-1.0..=1.0) * yaw_noise,
     );
+    // The control loop, drawn last so that the draws above stay what they
+    // were; a fixed range draws nothing.
+    let (action_delay_s, observation_noise_std) = match (&config.randomisation, randomised) {
+        (Some(r), true) => (fixed_or_uniform(rng, r.action_delay_s), fixed_or_uniform(rng, r.observation_noise_std)),
+        _ => (config.control.action_delay_s, config.observation.noise_std),
+    };
     let draw = EpisodeDraw {
         end_effector_friction: ee,
         desk_friction: desk,
@@ -158,6 +179,8 @@ pub fn draw(config: &Config, rng: &mut ChaCha8Rng) -> Drawn {
         cuboid_offset_m: [dx, dy],
         cuboid_yaw_offset_rad: yaw,
         randomised,
+        action_delay_s,
+        observation_noise_std,
     };
     Drawn { draw, path }
 }

@@ -247,10 +247,10 @@ impl Environment {
         };
         self.scene.place_cuboid(&cuboid);
         self.steps = 0;
-        self.delay.reset();
+        self.delay = ActionDelay::new(d.action_delay_s, self.config.dt_s());
         self.ramp.reset();
         self.peaks.reset();
-        self.noise = ObservationNoise::new(self.config.observation.noise_std, seed);
+        self.noise = ObservationNoise::new(d.observation_noise_std, seed);
         self.stable_for_s = 0.0;
         self.z0_m = cuboid.translation.z;
         let moment = self.read_moment();

@@ -165,6 +165,22 @@ impl Validate for Config {
         self.tunnel.validate("tunnel")?;
         if let Some(r) = &self.randomisation {
             r.validate("randomisation")?;
+            // One source for each: with [randomisation] the episode draws them.
+            for (key, value, range) in [
+                ("control.action_delay_s", self.control.action_delay_s, "action_delay_s"),
+                ("observation.noise_std", self.observation.noise_std, "observation_noise_std"),
+            ] {
+                if value != 0.0 {
+                    return Err(InvalidValue::new(
+                        key,
+                        value,
+                        format!(
+                            "is drawn per episode from randomisation.{range} when [randomisation] is present: set \
+                             randomisation.{range} = [{value}, {value}] (or a range) and {key} = 0"
+                        ),
+                    ));
+                }
+            }
         }
         if let Some(c) = &self.ceiling {
             c.validate("ceiling")?;

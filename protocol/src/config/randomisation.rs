@@ -74,6 +74,14 @@ pub struct RandomisationConfig {
     /// stream, counted, at most this many times; then that episode is the
     /// fixed scene (counted and logged). Never a crash.
     pub max_redraws: u32,
+    /// The robot's control loop, drawn per episode in place of
+    /// `control.action_delay_s`: the time from an observation to its
+    /// action's effect (s). `[x, x]` draws nothing (the draws' stream stays
+    /// what it was without the key).
+    pub action_delay_s: [f64; 2],
+    /// The same for `observation.noise_std`: the std of the noise on the
+    /// measured entries (the observation's units).
+    pub observation_noise_std: [f64; 2],
 }
 
 /// A checked `[lo, hi]` range inside `[min, max]`.
@@ -105,6 +113,8 @@ impl Validate for RandomisationConfig {
         range(p, "path_curvature_per_m", self.path_curvature_per_m, 1e-3, 100.0)?;
         super::validate::in_range(p, "path_travel_m", self.path_travel_m, 0.01, 2.0)?;
         super::validate::in_range(p, "min_collar_clearance_m", self.min_collar_clearance_m, 0.0, 0.1)?;
+        range(p, "action_delay_s", self.action_delay_s, 0.0, 1.0)?;
+        range(p, "observation_noise_std", self.observation_noise_std, 0.0, 1.0)?;
         if self.max_redraws > 1000 {
             return Err(InvalidValue::new(
                 join(p, "max_redraws"),
