@@ -10,9 +10,6 @@ import numpy as np
 
 from . import _core
 
-SEED_PURPOSES = ("training", "evaluation", "final_evaluation", "study")
-
-
 def observation_space(fields: list[tuple[str, str]]) -> gymnasium.spaces.Box:
     """The observation's space: one unbounded float32 entry per field."""
     return gymnasium.spaces.Box(-np.inf, np.inf, shape=(len(fields),), dtype=np.float32)
@@ -77,8 +74,6 @@ class GraspEnv(gymnasium.Env):
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode = {render_mode!r}: grasp_env renders only 'rgb_array' (or None)")
-        if seed_purpose not in SEED_PURPOSES:
-            raise ValueError(f"seed_purpose = {seed_purpose!r} is not one of {SEED_PURPOSES}")
         self._core = _core.Env(str(config), seed_purpose, int(stream), render_mode == "rgb_array")
         self.render_mode = render_mode
         task = self._core.task

@@ -11,7 +11,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from .env import SEED_PURPOSES, action_space, observation_space
+from .env import action_space, observation_space
 
 
 class GraspVectorEnv(VectorEnv):
@@ -47,8 +47,6 @@ class GraspVectorEnv(VectorEnv):
         stream: int = 0,
         threads: int | None = None,
     ) -> None:
-        if seed_purpose not in SEED_PURPOSES:
-            raise ValueError(f"seed_purpose = {seed_purpose!r} is not one of {SEED_PURPOSES}")
         import os
 
         threads = int(threads or os.cpu_count() or 1)

@@ -11,7 +11,9 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::PyErr;
 use serde_json::json;
 
-use crate::seeds::{purpose_named, EpisodeChoice, EpisodeSeeds};
+use grasp_protocol::seeds::SeedPurpose;
+
+use crate::seeds::{EpisodeChoice, EpisodeSeeds};
 
 /// Reads and checks the config at `path` (as the binaries do), as a Python error on failure.
 pub fn load_config(path: &str) -> Result<Config, PyErr> {
@@ -23,12 +25,12 @@ pub fn build_environment(config: &Config) -> Result<Environment, PyErr> {
     Environment::new(config).map_err(|e| PyRuntimeError::new_err(format!("building the environment failed: {e}")))
 }
 
-/// The seed purpose named `name`, or a Python error naming the choices.
-pub fn seed_purpose(name: &str) -> Result<grasp_protocol::seeds::SeedPurpose, PyErr> {
-    purpose_named(name).ok_or_else(|| {
-        PyValueError::new_err(format!(
-            "seed_purpose = {name:?} is not one of \"training\", \"evaluation\", \"final_evaluation\", \"study\""
-        ))
+/// The seed purpose named `name` (its name in summaries and on the wire:
+/// `SeedPurpose`'s serde names), or a Python error naming the choices.
+pub fn seed_purpose(name: &str) -> Result<SeedPurpose, PyErr> {
+    serde_json::from_value(serde_json::Value::from(name)).map_err(|_| {
+        let names: Vec<String> = SeedPurpose::ALL.iter().map(|p| json!(p).to_string()).collect();
+        PyValueError::new_err(format!("seed_purpose = {name:?} is not one of {}", names.join(", ")))
     })
 }
 
@@ -59,10 +61,11 @@ pub struct Episode {
 }
 
 impl Episode {
-    /// `env`, before its first reset.
-    pub fn new(mut env: Environment, mut seeds: EpisodeSeeds) -> Self {
-        let choice = seeds.next(None);
-        env.reset(choice.seed);
+    /// `env` (which `Environment::new` left reset from seed 0), before its
+    /// first reset: a step is refused until then, and the first reset
+    /// without a seed runs the set's first episode.
+    pub fn new(env: Environment, seeds: EpisodeSeeds) -> Self {
+        let choice = EpisodeChoice { seed: 0, place: None };
         Self { env, seeds, choice, episode_return: 0.0, ended: true }
     }
 

@@ -3,21 +3,6 @@
 
 use grasp_protocol::seeds::{SeedPurpose, SeedSet};
 
-/// A purpose's name as Python passes it (`seed_purpose=`).
-pub fn purpose_named(name: &str) -> Option<SeedPurpose> {
-    SeedPurpose::ALL.into_iter().find(|p| purpose_name(*p) == name)
-}
-
-/// The name of a purpose, as `purpose_named` reads it.
-pub fn purpose_name(purpose: SeedPurpose) -> &'static str {
-    match purpose {
-        SeedPurpose::Training => "training",
-        SeedPurpose::Evaluation => "evaluation",
-        SeedPurpose::FinalEvaluation => "final_evaluation",
-        SeedPurpose::Study => "study",
-    }
-}
-
 /// One environment's walk through a seed set: its `k`-th episode since the
 /// last seeded reset is episode `offset + k × stride` of the set. A single
 /// environment has offset 0 and stride 1 (episodes 0, 1, 2, … as `actor
@@ -25,8 +10,6 @@ pub fn purpose_name(purpose: SeedPurpose) -> &'static str {
 /// stride `n`, so that together they run exactly those episodes.
 #[derive(Debug, Clone)]
 pub struct EpisodeSeeds {
-    purpose: SeedPurpose,
-    stream: u64,
     offset: u64,
     stride: u64,
     set: SeedSet,
@@ -47,14 +30,14 @@ impl EpisodeSeeds {
     /// Seeds of `purpose` and `stream`; before any seeded reset the base seed is 0.
     pub fn new(purpose: SeedPurpose, stream: u64, offset: u64, stride: u64) -> Self {
         let set = SeedSet { purpose, base_seed: 0, stream };
-        Self { purpose, stream, offset, stride, set, started: 0 }
+        Self { offset, stride, set, started: 0 }
     }
 
     /// The next episode: the first of base seed `seed` when given, else the
     /// one after the last.
     pub fn next(&mut self, seed: Option<u64>) -> EpisodeChoice {
         if let Some(base_seed) = seed {
-            self.set = SeedSet { purpose: self.purpose, base_seed, stream: self.stream };
+            self.set.base_seed = base_seed;
             self.started = 0;
         }
         let index = self.offset + self.started * self.stride;

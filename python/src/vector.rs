@@ -10,7 +10,7 @@
 //! runs from the same set.
 
 use grasp_protocol::config::{Config, ACTION_DIM};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 
@@ -114,7 +114,7 @@ impl VecEnv {
             .chunks_exact(ACTION_DIM * 8)
             .map(|c| std::array::from_fn(|k| f64::from_ne_bytes(c[8 * k..8 * k + 8].try_into().expect("8 bytes"))))
             .collect();
-        let pending = self.pending_reset.clone();
+        let pending = &self.pending_reset;
         let threads = self.threads;
         let episodes = &mut self.episodes;
         let steps: Vec<SlotStep> = py.detach(|| {
@@ -151,9 +151,6 @@ impl VecEnv {
             if let Some((outcome, ret, len, draw)) = s.end {
                 ends.push((i, outcome, ret, len, draw));
             }
-        }
-        if self.episodes.iter().any(|e| !e.env.observation().iter().all(|v| v.is_finite())) {
-            return Err(PyRuntimeError::new_err("an observation is not finite: the physics state broke down"));
         }
         Ok((
             self.observations(py),

@@ -61,6 +61,8 @@ def case_check_env(args) -> None:
 def case_trace_bit_for_bit(args) -> None:
     """The trace's actions replayed give its episodes bit for bit: seeds, draws, observations, rewards, ends."""
     env = grasp_env.make(config=args.config, seed_purpose="study")
+    # Before any seeded reset the set's base seed is 0, and a first reset runs its episode 0.
+    assert env.reset()[1]["episode_index"] == 0
     episodes = trace_episodes(args.trace)
     assert len(episodes) >= 2, "the trace has fewer than two episodes"
     steps = 0
