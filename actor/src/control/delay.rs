@@ -7,7 +7,8 @@ use std::collections::VecDeque;
 use super::resolved_rate::Action;
 
 /// Actions given but not yet in effect, and the one in effect. Time counts
-/// in physics steps since the episode's start.
+/// in physics steps since the episode's start; each episode starts a new one
+/// (its delay may be drawn).
 #[derive(Debug, Clone, Default)]
 pub struct ActionDelay {
     /// Physics steps from an action's giving to its effect.
@@ -26,12 +27,6 @@ impl ActionDelay {
     /// The delay in physics steps.
     pub fn delay_substeps(&self) -> u64 {
         self.delay_substeps
-    }
-
-    /// A new episode: nothing in flight, standing still in effect.
-    pub fn reset(&mut self) {
-        self.pending.clear();
-        self.in_effect = Action::default();
     }
 
     /// `action` was given at physics step `now`: it takes effect at `now + delay`.
@@ -89,15 +84,10 @@ mod tests {
     }
 
     #[test]
-    fn no_delay_puts_an_action_in_effect_at_once_and_a_reset_forgets_what_was_in_flight() {
+    fn no_delay_puts_an_action_in_effect_at_once() {
         let mut d = ActionDelay::new(0.0, 1.0 / 240.0);
         d.give(7, a(3.0));
         assert!(d.advance(7));
         assert_eq!(d.in_effect(), a(3.0));
-        let mut long = ActionDelay::new(0.2, 1.0 / 240.0);
-        long.give(0, a(1.0));
-        long.reset();
-        assert!(!long.advance(1000));
-        assert_eq!(long.in_effect(), Action::default());
     }
 }

@@ -71,6 +71,12 @@ impl ResolvedRateController {
         self.start_orientation
     }
 
+    /// Every joint's speed limit (rad/s, the robot description's), to which
+    /// commands are scaled.
+    pub fn max_joint_speed_rad_s(&self) -> [f64; NUM_JOINTS] {
+        self.max_joint_speed_rad_s
+    }
+
     /// The episode's path.
     pub fn path(&self) -> &PlannedPath {
         &self.path

@@ -124,8 +124,6 @@ pub struct Environment {
     noise: ObservationNoise,
     /// This episode's peak joint speeds and accelerations.
     peaks: PeakWatch,
-    /// The robot description's joint speed limits (rad/s).
-    joint_speed_limits_rad_s: [f64; NUM_JOINTS],
 }
 
 /// Drawn starts the arm could not serve (out of the IK's reach, or a joint
@@ -206,7 +204,6 @@ impl Environment {
             ramp: JointSpeedRamp::new(config.control.joint_acceleration_limit_rad_s2),
             noise: ObservationNoise::new(config.observation.noise_std, 0),
             peaks: PeakWatch::default(),
-            joint_speed_limits_rad_s: std::array::from_fn(|i| robot.joints[i].max_velocity_rad_s),
         };
         env.reset(0);
         Ok(env)
@@ -436,7 +433,7 @@ impl Environment {
 
     /// The robot description's joint speed limits, base to wrist 3 (rad/s).
     pub fn joint_speed_limits_rad_s(&self) -> [f64; NUM_JOINTS] {
-        self.joint_speed_limits_rad_s
+        self.controller.max_joint_speed_rad_s()
     }
 
     /// What only the learner's value network may see of the current state
