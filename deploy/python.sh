@@ -8,8 +8,16 @@
 #   deploy/python.sh --pip-install   installs the wheel, with its dependencies
 #                                    from PyPI, into the python3 on PATH (your
 #                                    virtualenv): `import grasp_env` then works
-#   --profile dev|release            the Cargo profile (default release; the
-#                                    tests use dev, which reuses their build)
+#   --profile dev|release            the Cargo profile (default release)
+#   --unpacked                       no wheel: the extension module from the
+#                                    workspace's own `cargo build --workspace
+#                                    --bins --lib` (the build the tests share:
+#                                    maturin builds one crate, so its features
+#                                    differ and every dependency would be
+#                                    compiled twice), beside the package's
+#                                    Python files, as `maturin develop` lays
+#                                    them out; prints the PYTHONPATH (the
+#                                    test command uses it, --profile dev)
 #
 # stdout carries only the PYTHONPATH (or, with --pip-install, the wheel's
 # path); progress goes to stderr. The wheel is
@@ -23,6 +31,7 @@ cd "$(dirname "$0")/.."
 
 profile=release
 pip_install=false
+unpacked=false
 while [ $# -gt 0 ]; do
   case "$1" in
     --profile)
@@ -33,8 +42,12 @@ while [ $# -gt 0 ]; do
       pip_install=true
       shift
       ;;
+    --unpacked)
+      unpacked=true
+      shift
+      ;;
     *)
-      echo "python.sh: unknown argument '$1' (expected --profile dev|release, --pip-install)" >&2
+      echo "python.sh: unknown argument '$1' (expected --profile dev|release, --pip-install, --unpacked)" >&2
       exit 2
       ;;
   esac
@@ -47,13 +60,40 @@ case "$profile" in
     ;;
 esac
 
-maturin="$(deploy/python/maturin.sh)/bin/maturin"
-gymnasium="$(deploy/python/gymnasium.sh)"
+if "$unpacked" && "$pip_install"; then
+  echo "python.sh: --unpacked builds no wheel for --pip-install: give one of the two" >&2
+  exit 2
+fi
 
+gymnasium="$(deploy/python/gymnasium.sh)"
 cache="${XDG_CACHE_HOME:-$HOME/.cache}/grasp/grasp-env/$profile"
 mkdir -p "$cache"
 exec 9>"$cache/.lock"
 flock 9
+
+# (.cargo/config.toml's [env] sets PYO3_BUILD_EXTENSION_MODULE, as maturin
+# does, for every cargo build here: the extension links no libpython.)
+if "$unpacked"; then
+  # shellcheck source=deploy/env.sh
+  source deploy/env.sh
+  echo "python.sh: building grasp_env's extension with the workspace ($profile profile)" >&2
+  cargo build --workspace --bins --lib --locked --profile "$profile" >&2
+  target="$(cargo metadata --format-version 1 --no-deps --locked | python3 -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')"
+  case "$profile" in dev) out_dir=debug ;; *) out_dir="$profile" ;; esac
+  rm -rf "$cache/unpacked.tmp"
+  mkdir -p "$cache/unpacked.tmp/grasp_env"
+  cp python/grasp_env/*.py "$cache/unpacked.tmp/grasp_env/"
+  # The module name maturin gives it (pyproject.toml's module-name), with the stable ABI's suffix.
+  cp "$target/$out_dir/lib_core.so" "$cache/unpacked.tmp/grasp_env/_core.abi3.so"
+  PYTHONPATH="$cache/unpacked.tmp:$gymnasium" python3 -S -c 'import grasp_env' >&2
+  rm -rf "$cache/unpacked"
+  mv -T "$cache/unpacked.tmp" "$cache/unpacked"
+  echo "python.sh: grasp_env ready, unpacked: $cache/unpacked" >&2
+  printf '%s\n' "$cache/unpacked:$gymnasium"
+  exit 0
+fi
+
+maturin="$(deploy/python/maturin.sh)/bin/maturin"
 
 echo "python.sh: building grasp_env's wheel ($profile profile)" >&2
 rm -rf "$cache/wheel.tmp"

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The README's test command: sets up what the tests need on first use
-# (CPU libtorch, TensorBoard's event reader, ONNX Runtime, maturin and
-# Gymnasium in a per-user cache; grasp_env's wheel; the workspace's
-# binaries), then runs every test of the workspace. Later runs reuse what is
+# (CPU libtorch, TensorBoard's event reader, ONNX Runtime and Gymnasium in
+# a per-user cache; the workspace's binaries and grasp_env's extension
+# module), then runs every test of the workspace. Later runs reuse what is
 # already there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,10 +17,12 @@ export GRASP_TENSORBOARD_READER
 GRASP_ONNXRUNTIME="$(deploy/peer/onnxruntime.sh)"
 export GRASP_ONNXRUNTIME
 
-# grasp_env, the Python package (tests/tests/python_env.rs), in the dev profile: it reuses the tests' build.
-GRASP_PYTHON_ENV="$(deploy/python.sh --profile dev)"
+echo "test.sh: building the binaries the end-to-end tests start and grasp_env's extension module" >&2
+cargo build --workspace --bins --lib --locked
+# grasp_env, the Python package (tests/tests/python_env.rs): the extension
+# module of the build above beside the package's Python files, no wheel
+# (maturin's build of one crate would compile every dependency again).
+GRASP_PYTHON_ENV="$(deploy/python.sh --profile dev --unpacked)"
 export GRASP_PYTHON_ENV
 
-echo "test.sh: building the binaries the end-to-end tests start" >&2
-cargo build --workspace --bins --locked
 cargo test --workspace --locked "$@"

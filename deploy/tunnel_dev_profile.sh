@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Writes .cargo/config.toml: opt-level 0 in the dev (test) profile for every
 # dependency that only grasp-tunnel uses (zenoh and its stack), so a cold
-# `deploy/test.sh` does not optimise them as it does the physics. Run it
+# `deploy/test.sh` does not optimise them as it does the physics; and the
+# [env] every build of the workspace shares (pyo3's extension-module mode). Run it
 # again when the tunnel's dependencies change; --check (the test command
 # runs it: tests/tests/tunnel_dev_profile.rs) only says whether the
 # committed file is current, exit 1 with the difference if not.
@@ -33,6 +34,12 @@ trap 'rm -f "$generated"' EXIT
 # deploy/tunnel_dev_profile.sh (run it again when the tunnel's dependencies
 # change; `deploy/tunnel_dev_profile.sh --check`, in the test command, says
 # when it is stale).
+
+# grasp_env's extension module (python/) links no libpython: what maturin
+# sets when it builds the wheel, here for every cargo build of the
+# workspace, so a workspace build and maturin's agree (deploy/python.sh).
+[env]
+PYO3_BUILD_EXTENSION_MODULE = "1"
 HEAD
   for name in $only; do printf '\n[profile.dev.package.%s]\nopt-level = 0\n' "$name"; done
 } >"$generated"

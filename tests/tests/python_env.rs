@@ -1,7 +1,8 @@
 //! grasp_env, the task from Python (python/): each test runs one case of
 //! `python/tests/test_grasp_env.py` with the package as `deploy/python.sh
-//! --profile dev` builds it (`deploy/test.sh` sets `GRASP_PYTHON_ENV` to its
-//! PYTHONPATH; without it the first test here builds it).
+//! --profile dev --unpacked` lays it out from the workspace's build
+//! (`deploy/test.sh` sets `GRASP_PYTHON_ENV` to its PYTHONPATH; without it
+//! the first test here runs it).
 //!
 //! The bit-for-bit cases replay a trace of `actor eval --trace` (the
 //! committed robust policy on study seed 7) through the Python environment
@@ -22,7 +23,7 @@ fn python_path() -> &'static str {
             return path;
         }
         let out = run_with_watchdog(
-            Command::new(repo_root().join("deploy/python.sh")).args(["--profile", "dev"]),
+            Command::new(repo_root().join("deploy/python.sh")).args(["--profile", "dev", "--unpacked"]),
             Duration::from_secs(1200),
         );
         assert!(out.status.success(), "deploy/python.sh failed:\n{}", String::from_utf8_lossy(&out.stderr));
