@@ -41,6 +41,7 @@ use grasp_protocol::evaluation::EvaluationRequest;
 use grasp_protocol::logging::{self, LogArgs};
 use grasp_protocol::process::{ExitWithParentError, ProcessArgs};
 use grasp_protocol::seeds::SeedSet;
+use grasp_protocol::sweep::Knob;
 use grasp_protocol::transport::{ConnectError, HostName, RunId};
 
 #[derive(Parser)]
@@ -90,12 +91,15 @@ enum Command {
         #[arg(long)]
         solver_iterations: Option<u32>,
     },
-    /// The friction sweep: for each μ of `--friction`, `--episodes`
-    /// episodes with the cuboid–end-effector pair's friction at μ (the rest
-    /// of the scene as the config has or draws it), printing one JSON line per μ: success
-    /// rate, ends, and how the successful episodes picked (the tool's
-    /// progress along the path before the cuboid left the desk, its travel,
-    /// the end effector's peak angular speed). See grasp_actor::sweep.
+    /// A sweep of one knob: for each value of `--friction` (the
+    /// cuboid–end-effector pair's μ), `--joint-acceleration-limit` (rad/s²)
+    /// or `--action-delay` (s), `--episodes` episodes with the knob at that
+    /// value (the rest of the scene as the config has or draws it), printing
+    /// one JSON line per value: success rate, ends, and how the successful
+    /// episodes picked (the tool's progress along the path before the
+    /// cuboid left the desk, its travel, the end effector's peak angular
+    /// speed). See grasp_actor::sweep.
+    #[command(group(clap::ArgGroup::new("knob").required(true).args(["friction", "joint_acceleration_limit", "action_delay"])))]
     Sweep {
         /// The config file (the policy's preset).
         #[arg(long)]
@@ -106,14 +110,23 @@ enum Command {
         /// The series' name in the output (e.g. `robust`).
         #[arg(long)]
         label: String,
-        /// The friction coefficients, comma-separated (each within `[scene]`'s rules).
-        #[arg(long, value_delimiter = ',', required = true)]
-        friction: Vec<f64>,
-        /// Episodes per μ.
+        /// Sweeps the friction coefficient: the values, comma-separated
+        /// (each within `[scene]`'s rules).
+        #[arg(long, value_delimiter = ',')]
+        friction: Option<Vec<f64>>,
+        /// Sweeps `control.joint_acceleration_limit_rad_s2`: the values
+        /// (rad/s², comma-separated; 0 = no limit).
+        #[arg(long, value_delimiter = ',')]
+        joint_acceleration_limit: Option<Vec<f64>>,
+        /// Sweeps the action delay (`control.action_delay_s`, or the drawn
+        /// range as `[v, v]`): the values (s, comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        action_delay: Option<Vec<f64>>,
+        /// Episodes per value.
         #[arg(long, default_value_t = 200)]
         episodes: u32,
-        /// Seed of the study seed set (as `actor eval --seed`): every μ runs
-        /// the same episode seeds.
+        /// Seed of the study seed set (as `actor eval --seed`): every value
+        /// runs the same episode seeds.
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// As `actor eval --fixed-scene`.
@@ -447,15 +460,41 @@ fn run(command: Command) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Sweep { config: config_path, policy, label, friction, episodes, seed, fixed_scene } => {
+        Command::Sweep {
+            config: config_path,
+            policy,
+            label,
+            friction,
+            joint_acceleration_limit,
+            action_delay,
+            episodes,
+            seed,
+            fixed_scene,
+        } => {
+            // clap's group lets exactly one through.
+            let (knob, values) = match (friction, joint_acceleration_limit, action_delay) {
+                (Some(v), None, None) => (Knob::Friction, v),
+                (None, Some(v), None) => (Knob::JointAccelerationLimit, v),
+                (None, None, Some(v)) => (Knob::ActionDelay, v),
+                _ => {
+                    return Err(
+                        BadInput("give one of --friction, --joint-acceleration-limit, --action-delay".into()).into()
+                    )
+                }
+            };
             let config = load_config(&config_path)?;
             let config = if fixed_scene { config.at_fixed_scene() } else { config };
             let mut policy = make_policy(&policy, &config)?;
             let request = EvaluationRequest::first(SeedSet::study(seed), u64::from(episodes));
             let mut out = std::io::stdout().lock();
             let mut failed = None;
-            grasp_actor::sweep::sweep(&config, policy.as_mut(), &label, &friction, &request, |point| {
-                tracing::info!(friction = point.friction, success_rate = point.totals.success_rate(), "sweep point");
+            grasp_actor::sweep::sweep(&config, policy.as_mut(), &label, knob, &values, &request, |point| {
+                tracing::info!(
+                    knob = knob.name(),
+                    value = point.value,
+                    success_rate = point.totals.success_rate(),
+                    "sweep point"
+                );
                 if let Err(e) = serde_json::to_writer(&mut out, &point).map_err(std::io::Error::from).and_then(|()| {
                     use std::io::Write;
                     writeln!(out)
@@ -464,8 +503,8 @@ fn run(command: Command) -> anyhow::Result<()> {
                 }
             })
             .map_err(|e| match e {
-                grasp_actor::sweep::SweepError::Friction { .. } => {
-                    anyhow::Error::from(BadInput(format!("--friction {e}")))
+                grasp_actor::sweep::SweepError::Value { knob, .. } => {
+                    anyhow::Error::from(BadInput(format!("--{} {e}", knob.name().replace('_', "-"))))
                 }
                 // Ranges that do not suit the robot: refused before the first point's episodes.
                 grasp_actor::sweep::SweepError::Environment { source: EnvError::Range(_), .. } => {

@@ -1,5 +1,6 @@
-//! The friction sweep (`actor sweep`, `deploy/sweep.sh`): a policy's success
-//! rate against the friction coefficient μ, and how it picks at each μ.
+//! The sweeps (`actor sweep`, `deploy/sweep.sh`): a policy's success rate
+//! against one [`Knob`] (the friction coefficient μ, the joint acceleration
+//! limit, the action delay), and how it picks at each value.
 //!
 //! The report (its sections 5 and 6) guessed that at μ 0.7 its policy picks
 //! "almost merely by rotating" and that lower friction would force it to
@@ -14,13 +15,15 @@
 //! friction of the cuboid–collar pair ([`with_friction`]); the desk's stays
 //! as the preset has it. A preset with `[randomisation]` keeps drawing
 //! everything else (desk friction, size, mass, start, path) per episode; the
-//! fixed scene stays fixed. Episode i of every point
+//! fixed scene stays fixed. The control loop's two knobs are those of the
+//! robot's speedj over RTDE (docs/simulation.md, "The control loop"):
+//! [`with_knob`] says where each value goes. Episode i of every point
 //! starts from episode i of the same study seed set, so two points of one
-//! sweep differ in μ alone.
+//! sweep differ in the knob alone.
 
 use grasp_protocol::config::Config;
 use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest, EvaluationTotals};
-use grasp_protocol::sweep::{Spread, SweepPoint};
+use grasp_protocol::sweep::{Knob, Spread, SweepPoint};
 
 use nalgebra::Point3;
 
@@ -45,6 +48,29 @@ pub fn with_friction(config: &Config, friction: f64) -> Config {
         r.end_effector_friction = [friction, friction];
     }
     config
+}
+
+/// `config` with `knob` at `value`: the friction as [`with_friction`] sets
+/// it; the acceleration limit as `control.joint_acceleration_limit_rad_s2`;
+/// the delay as `control.action_delay_s`, or, in a preset with
+/// `[randomisation]` (which draws the delay), as the range `[value, value]`.
+pub fn with_knob(config: &Config, knob: Knob, value: f64) -> Config {
+    match knob {
+        Knob::Friction => with_friction(config, value),
+        Knob::JointAccelerationLimit => {
+            let mut config = config.clone();
+            config.control.joint_acceleration_limit_rad_s2 = value;
+            config
+        }
+        Knob::ActionDelay => {
+            let mut config = config.clone();
+            match config.randomisation.as_mut() {
+                Some(r) => r.action_delay_s = [value, value],
+                None => config.control.action_delay_s = value,
+            }
+            config
+        }
+    }
 }
 
 /// How one episode picked, measured after every control step.
@@ -124,16 +150,24 @@ impl EpisodeObserver for PickRecorder {
     }
 }
 
-/// The point of one policy's episodes at `friction`: their `totals`, and
-/// the pick measures of the successful ones among `picks`.
-pub fn point_of(label: &str, friction: f64, seed: u64, totals: EvaluationTotals, picks: &[EpisodePick]) -> SweepPoint {
+/// The point of one policy's episodes at `knob` = `value`: their `totals`,
+/// and the pick measures of the successful ones among `picks`.
+pub fn point_of(
+    label: &str,
+    knob: Knob,
+    value: f64,
+    seed: u64,
+    totals: EvaluationTotals,
+    picks: &[EpisodePick],
+) -> SweepPoint {
     let successes: Vec<&EpisodePick> = picks.iter().filter(|p| p.outcome == EpisodeOutcome::Success).collect();
     let measure = |f: &dyn Fn(&EpisodePick) -> Option<f64>| {
         Spread::of(&successes.iter().filter_map(|p| f(p)).collect::<Vec<_>>())
     };
     SweepPoint {
         label: label.to_owned(),
-        friction,
+        knob,
+        value,
         seed,
         totals,
         path_progress_before_lift_off_m: measure(&|p| p.path_progress_before_lift_off_m),
@@ -145,49 +179,58 @@ pub fn point_of(label: &str, friction: f64, seed: u64, totals: EvaluationTotals,
 /// Why a sweep could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
-    /// The config with μ set is refused by the loader's rules.
-    #[error("friction {friction}: {message}")]
-    Friction {
-        /// The μ of the point.
-        friction: f64,
+    /// The config with the knob set is refused by the loader's rules.
+    #[error("{} {value}: {message}", knob.name())]
+    Value {
+        /// The swept knob.
+        knob: Knob,
+        /// The value of the point.
+        value: f64,
         /// What the config's rules say.
         message: String,
     },
     /// The environment could not be built for a point.
-    #[error("friction {friction}: building the environment: {source}")]
+    #[error("{} {value}: building the environment: {source}", knob.name())]
     Environment {
-        /// The μ of the point.
-        friction: f64,
+        /// The swept knob.
+        knob: Knob,
+        /// The value of the point.
+        value: f64,
         /// Why.
         #[source]
         source: crate::env::EnvError,
     },
 }
 
-/// Runs `request`'s episodes of `policy` at every μ of `frictions` (each
-/// from the same seeds), calling `point` with each point as it is done.
-/// Every μ is checked by the config's rules before any episode runs.
+/// Runs `request`'s episodes of `policy` at every value of `knob` in
+/// `values` (each from the same seeds), calling `point` with each point as
+/// it is done. Every value is checked by the config's rules before any
+/// episode runs.
 pub fn sweep(
     config: &Config,
     policy: &mut dyn Policy,
     label: &str,
-    frictions: &[f64],
+    knob: Knob,
+    values: &[f64],
     request: &EvaluationRequest,
     mut point: impl FnMut(SweepPoint),
 ) -> Result<(), SweepError> {
-    let mut configs = Vec::with_capacity(frictions.len());
-    for &friction in frictions {
-        let at = with_friction(config, friction);
-        grasp_protocol::config::Validate::validate(&at, "")
-            .map_err(|e| SweepError::Friction { friction, message: e.to_string() })?;
-        configs.push((friction, at));
+    let mut configs = Vec::with_capacity(values.len());
+    for &value in values {
+        let at = with_knob(config, knob, value);
+        grasp_protocol::config::Validate::validate(&at, "").map_err(|e| SweepError::Value {
+            knob,
+            value,
+            message: e.to_string(),
+        })?;
+        configs.push((value, at));
     }
-    for (friction, at) in configs {
-        let mut env = Environment::new(&at).map_err(|source| SweepError::Environment { friction, source })?;
+    for (value, at) in configs {
+        let mut env = Environment::new(&at).map_err(|source| SweepError::Environment { knob, value, source })?;
         let mut recorder = PickRecorder::default();
         let totals =
             evaluate_observed(&mut env, policy, request, &mut [&mut recorder]).expect("measuring picks does no I/O");
-        point(point_of(label, friction, request.seeds.base_seed, totals, &recorder.picks));
+        point(point_of(label, knob, value, request.seeds.base_seed, totals, &recorder.picks));
     }
     Ok(())
 }
@@ -214,5 +257,30 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn the_control_knobs_set_their_key_or_the_drawn_range_and_nothing_else() {
+        let load = |name: &str| {
+            Config::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config").join(name)).unwrap()
+        };
+        let fast = load("fast.toml");
+        assert!(fast.randomisation.is_none());
+        let a = with_knob(&fast, Knob::JointAccelerationLimit, 20.0);
+        assert_eq!(a.control.joint_acceleration_limit_rad_s2, 20.0);
+        let d = with_knob(&fast, Knob::ActionDelay, 0.016);
+        assert_eq!(d.control.action_delay_s, 0.016);
+        for (changed, key) in [(&a, "joint_acceleration_limit_rad_s2"), (&d, "action_delay_s")] {
+            let mut back = changed.clone();
+            back.control.joint_acceleration_limit_rad_s2 = fast.control.joint_acceleration_limit_rad_s2;
+            back.control.action_delay_s = fast.control.action_delay_s;
+            assert_eq!(back, fast, "{key} changes nothing else");
+        }
+        let robust = load("robust.toml");
+        let d = with_knob(&robust, Knob::ActionDelay, 0.016);
+        assert_eq!(d.randomisation.as_ref().unwrap().action_delay_s, [0.016, 0.016]);
+        assert_eq!(d.control.action_delay_s, 0.0, "a preset that draws the delay takes it as a range");
+        grasp_protocol::config::Validate::validate(&d, "").unwrap();
+        assert_eq!(with_knob(&robust, Knob::Friction, 0.4), with_friction(&robust, 0.4));
     }
 }

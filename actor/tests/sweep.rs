@@ -8,10 +8,11 @@ mod common;
 use grasp_actor::env::Environment;
 use grasp_actor::eval::evaluate_observed;
 use grasp_actor::policy::ScriptedPolicy;
-use grasp_actor::sweep::{sweep, with_friction, PickRecorder};
+use grasp_actor::sweep::{sweep, with_friction, with_knob, PickRecorder};
 use grasp_protocol::config::Config;
 use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest};
 use grasp_protocol::seeds::SeedSet;
+use grasp_protocol::sweep::Knob;
 
 fn robust() -> Config {
     Config::load(&common::repo().join("assets/config/robust.toml")).expect("robust.toml loads")
@@ -48,10 +49,10 @@ fn every_point_of_a_sweep_runs_the_same_episodes_with_only_the_collar_friction_c
     let request = EvaluationRequest::first(SeedSet::study(4), 3);
     let mut policy = ScriptedPolicy::new(&config.scripted, config.physics.control_period_s);
     let mut points = Vec::new();
-    sweep(&config, &mut policy, "scripted_robust", &[0.25, 0.8], &request, |p| points.push(p)).unwrap();
+    sweep(&config, &mut policy, "scripted_robust", Knob::Friction, &[0.25, 0.8], &request, |p| points.push(p)).unwrap();
     assert_eq!(
-        points.iter().map(|p| (p.label.as_str(), p.friction)).collect::<Vec<_>>(),
-        [("scripted_robust", 0.25), ("scripted_robust", 0.8)]
+        points.iter().map(|p| (p.label.as_str(), p.knob, p.value)).collect::<Vec<_>>(),
+        [("scripted_robust", Knob::Friction, 0.25), ("scripted_robust", Knob::Friction, 0.8)]
     );
     assert!(points.iter().all(|p| p.totals.episodes == 3 && p.totals.is_consistent()));
     // The draws of one episode at two μ: equal but for the collar pair's friction.
@@ -63,6 +64,29 @@ fn every_point_of_a_sweep_runs_the_same_episodes_with_only_the_collar_friction_c
     }
     assert_eq!((draws[0].end_effector_friction, draws[1].end_effector_friction), (0.25, 0.8));
     draws[0].end_effector_friction = 0.8;
+    assert_eq!(draws[0], draws[1]);
+}
+
+#[test]
+fn every_point_of_a_delay_sweep_draws_the_same_scenes_with_only_the_delay_changed() {
+    let config = robust();
+    let request = EvaluationRequest::first(SeedSet::study(4), 2);
+    let mut policy = ScriptedPolicy::new(&config.scripted, config.physics.control_period_s);
+    let mut points = Vec::new();
+    sweep(&config, &mut policy, "scripted_robust", Knob::ActionDelay, &[0.0, 0.025], &request, |p| points.push(p))
+        .unwrap();
+    assert_eq!(
+        points.iter().map(|p| (p.knob, p.value)).collect::<Vec<_>>(),
+        [(Knob::ActionDelay, 0.0), (Knob::ActionDelay, 0.025)]
+    );
+    let mut draws = Vec::new();
+    for delay_s in [0.0, 0.025] {
+        let mut env = Environment::new(&with_knob(&config, Knob::ActionDelay, delay_s)).unwrap();
+        env.reset(request.episode_seed(1));
+        draws.push(env.draw().clone());
+    }
+    assert_eq!((draws[0].action_delay_s, draws[1].action_delay_s), (0.0, 0.025));
+    draws[0].action_delay_s = 0.025;
     assert_eq!(draws[0], draws[1]);
 }
 

@@ -208,9 +208,10 @@ enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
-    /// Draws the friction sweep's JSON lines (`actor sweep`, collected by
-    /// `deploy/sweep.sh`) as a PNG: success rate, the tool's progress along
-    /// the path before lift-off, and the peak angular speed against μ.
+    /// Draws a sweep's JSON lines (`actor sweep`, collected by
+    /// `deploy/sweep.sh`, one knob per file) as a PNG: success rate, the
+    /// tool's progress along the path before lift-off, and the peak angular
+    /// speed against the knob (μ, the acceleration limit or the delay).
     PlotSweep {
         /// The JSON lines.
         #[arg(long)]

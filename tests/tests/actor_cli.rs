@@ -4,6 +4,7 @@
 use std::process::Command;
 use std::time::Duration;
 
+use grasp_protocol::sweep::Knob;
 use grasp_tests::{binary, config_path, run_with_watchdog, ConfigEdit};
 
 fn actor(args: &[&str]) -> std::process::Output {
@@ -194,7 +195,10 @@ fn sweep_prints_one_line_per_friction_and_the_learner_draws_them() {
     let text = String::from_utf8(out.stdout).unwrap();
     let points: Vec<grasp_protocol::sweep::SweepPoint> =
         text.lines().map(|l| serde_json::from_str(l).expect("each line is a sweep point")).collect();
-    assert_eq!(points.iter().map(|p| p.friction).collect::<Vec<_>>(), [0.3, 0.7]);
+    assert_eq!(
+        points.iter().map(|p| (p.knob, p.value)).collect::<Vec<_>>(),
+        [(Knob::Friction, 0.3), (Knob::Friction, 0.7)]
+    );
     assert!(points.iter().all(|p| p.label == "scripted" && p.totals.episodes == 2));
     let lines = dir.path().join("sweep.jsonl");
     std::fs::write(&lines, &text).unwrap();
@@ -233,6 +237,40 @@ fn a_sweep_friction_the_config_refuses_exits_2_naming_it_before_any_episode() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("--friction") && stderr.contains("-0.5"), "{stderr}");
     assert!(out.stdout.is_empty(), "no point may run before every friction is checked");
+}
+
+#[test]
+fn a_control_knob_sweep_refuses_a_value_naming_its_flag_and_key_and_takes_one_knob_only() {
+    let config = config_path("fast.toml");
+    let sweep = |knob_args: &[&str]| {
+        let mut args = vec!["sweep", "--config", config.to_str().unwrap(), "--policy", "scripted", "--label", "x"];
+        args.extend_from_slice(knob_args);
+        args.extend_from_slice(&["--episodes", "1"]);
+        actor(&args)
+    };
+    let out = sweep(&["--action-delay", "0.02,2.5"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--action-delay") && stderr.contains("action_delay_s") && stderr.contains("2.5"),
+        "{stderr}"
+    );
+    assert!(out.stdout.is_empty(), "no point may run before every value is checked");
+    let out = sweep(&["--joint-acceleration-limit", "5,-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--joint-acceleration-limit") && stderr.contains("joint_acceleration_limit_rad_s2"),
+        "{stderr}"
+    );
+    let out = sweep(&["--friction", "0.5", "--action-delay", "0.01"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("cannot be used with"), "{stderr}");
+    let out = sweep(&[]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--friction") && stderr.contains("--action-delay"), "one knob is required: {stderr}");
 }
 
 /// `--render FILE.gif`: the episodes as one animated GIF of the report

@@ -1,7 +1,9 @@
-//! `sweep.png`: the friction sweep of `deploy/sweep.sh` (`learner plot-sweep`),
-//! drawn from the JSON lines of `actor sweep` ([`SweepPoint`]).
+//! `sweep.png` (and one PNG per other knob): a sweep of `deploy/sweep.sh`
+//! (`learner plot-sweep`), drawn from the JSON lines of `actor sweep`
+//! ([`SweepPoint`]).
 //!
-//! Three panels against the cuboid–end-effector friction μ, one line per
+//! Three panels against the swept [`Knob`] (the cuboid–end-effector
+//! friction μ, the joint acceleration limit, the action delay), one line per
 //! series: the success rate; the tool point's progress along the planned
 //! path before the cuboid left the desk (median of the successful episodes,
 //! with their 10th–90th percentile as a bar); the end effector's peak
@@ -12,7 +14,7 @@ use std::collections::BTreeMap;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
-use grasp_protocol::sweep::{Spread, SweepPoint};
+use grasp_protocol::sweep::{Knob, Spread, SweepPoint};
 use plotters::prelude::*;
 
 use super::axes::draw_legend;
@@ -52,6 +54,23 @@ pub enum ReadSweepError {
         /// What the JSON parser said.
         message: String,
     },
+    /// The file mixes the points of two knobs (one plot draws one knob).
+    #[error(
+        "{path}:{line}: a point of the {} sweep after points of the {} sweep: one file, one knob (deploy/sweep.sh \
+         writes one file per knob)",
+        found.name(),
+        first.name()
+    )]
+    MixedKnobs {
+        /// The file.
+        path: PathBuf,
+        /// The line number (from 1) of the first point of another knob.
+        line: usize,
+        /// The knob of the file's first point.
+        first: Knob,
+        /// The knob of that line.
+        found: Knob,
+    },
     /// The file holds no point.
     #[error("{path}: the sweep holds no point (run deploy/sweep.sh, or `actor sweep`, first)")]
     Empty {
@@ -60,7 +79,8 @@ pub enum ReadSweepError {
     },
 }
 
-/// Reads the sweep points of `path`, one JSON object per line (blank lines skipped).
+/// Reads the sweep points of `path`, one JSON object per line (blank lines
+/// skipped), all of one knob.
 pub fn read(path: &Path) -> Result<Vec<SweepPoint>, ReadSweepError> {
     let io = |source| ReadSweepError::Io { path: path.to_owned(), source };
     let file = std::fs::File::open(path).map_err(io)?;
@@ -75,6 +95,17 @@ pub fn read(path: &Path) -> Result<Vec<SweepPoint>, ReadSweepError> {
             line: i + 1,
             message: e.to_string(),
         })?;
+        let point: SweepPoint = point;
+        if let Some(first) = points.first().map(|p: &SweepPoint| p.knob) {
+            if point.knob != first {
+                return Err(ReadSweepError::MixedKnobs {
+                    path: path.to_owned(),
+                    line: i + 1,
+                    first,
+                    found: point.knob,
+                });
+            }
+        }
         points.push(point);
     }
     if points.is_empty() {
@@ -84,7 +115,7 @@ pub fn read(path: &Path) -> Result<Vec<SweepPoint>, ReadSweepError> {
 }
 
 /// The series of `points` by label, in the order each label first appears,
-/// each sorted by μ.
+/// each sorted by the knob's value.
 fn series(points: &[SweepPoint]) -> Vec<(String, Vec<&SweepPoint>)> {
     let mut order: Vec<String> = Vec::new();
     let mut by_label: BTreeMap<&str, Vec<&SweepPoint>> = BTreeMap::new();
@@ -98,23 +129,25 @@ fn series(points: &[SweepPoint]) -> Vec<(String, Vec<&SweepPoint>)> {
         .into_iter()
         .map(|label| {
             let mut s = by_label.remove(label.as_str()).unwrap_or_default();
-            s.sort_by(|a, b| a.friction.total_cmp(&b.friction));
+            s.sort_by(|a, b| a.value.total_cmp(&b.value));
             (label, s)
         })
         .collect()
 }
 
-/// Draws `points` into the PNG `output`.
+/// Draws `points` (of one knob, as [`read`] returns them) into the PNG `output`.
 pub fn draw(points: &[SweepPoint], output: &Path) -> Result<(), PlotError> {
     register();
+    let knob = points.first().map_or(Knob::Friction, |p| p.knob);
+    let x_of = |p: &SweepPoint| p.value * knob.axis_scale();
     let series = series(points);
-    let mu_max = points.iter().map(|p| p.friction).fold(0.0, f64::max).max(0.1) * 1.05;
+    let x_max = points.iter().map(x_of).fold(0.0, f64::max).max(0.1) * 1.05;
     let episodes = points.iter().map(|p| p.totals.episodes).max().unwrap_or(0);
     write_png(output, SWEEP_SIZE, |root| {
         let (title, panels) = root.split_vertically(44);
         title
             .titled(
-                &format!("Friction sweep: {episodes} episodes per point, the same seeds at every μ"),
+                &format!("{} sweep: {episodes} episodes per point, the same seeds at every value", knob_title(knob)),
                 (FONT_NAME, 24),
             )
             .map_err(text)?;
@@ -126,14 +159,15 @@ pub fn draw(points: &[SweepPoint], output: &Path) -> Result<(), PlotError> {
                     let r = p.totals.success_rate();
                     Spread { mean: r, p10: r, p50: r, p90: r }
                 };
-                (label.clone(), s.iter().map(|p| (p.friction, rate(p))).collect())
+                (label.clone(), s.iter().map(|p| (x_of(p), rate(p))).collect())
             })
             .collect();
-        sweep_panel(&panels[0], "success rate", "success rate", mu_max, (0.0, 1.02), &success, true)?;
+        let x = (knob, x_max);
+        sweep_panel(&panels[0], "success rate", "success rate", x, (0.0, 1.02), &success, true)?;
         let measure = |f: fn(&SweepPoint) -> Option<Spread>| -> Vec<(String, Vec<(f64, Spread)>)> {
             series
                 .iter()
-                .map(|(label, s)| (label.clone(), s.iter().filter_map(|p| f(p).map(|v| (p.friction, v))).collect()))
+                .map(|(label, s)| (label.clone(), s.iter().filter_map(|p| f(p).map(|v| (x_of(p), v))).collect()))
                 .collect()
         };
         let progress = measure(|p| p.path_progress_before_lift_off_m);
@@ -141,7 +175,7 @@ pub fn draw(points: &[SweepPoint], output: &Path) -> Result<(), PlotError> {
             &panels[1],
             "tool's progress along the path before the cuboid left the desk (successes: median, 10–90 %)",
             "m",
-            mu_max,
+            x,
             extent(&progress),
             &progress,
             false,
@@ -151,12 +185,21 @@ pub fn draw(points: &[SweepPoint], output: &Path) -> Result<(), PlotError> {
             &panels[2],
             "end effector's peak angular speed (successes: median, 10–90 %)",
             "rad/s",
-            mu_max,
+            x,
             extent(&speed),
             &speed,
             false,
         )
     })
+}
+
+/// The title's name of `knob`'s sweep.
+fn knob_title(knob: Knob) -> &'static str {
+    match knob {
+        Knob::Friction => "Friction",
+        Knob::JointAccelerationLimit => "Joint acceleration limit",
+        Knob::ActionDelay => "Action delay",
+    }
 }
 
 /// A y range holding every bar of `series`, from 0 if all are positive.
@@ -168,12 +211,13 @@ fn extent(series: &[(String, Vec<(f64, Spread)>)]) -> (f64, f64) {
 }
 
 /// One panel: each series' medians as a line with dots, its 10–90 % as bars
-/// (none for `rates`), against μ; a legend naming every series.
+/// (none for `rates`), against the knob's axis `x` (the knob, the axis's
+/// end); a legend naming every series.
 fn sweep_panel(
     area: &Area<'_>,
     title: &str,
     y_desc: &str,
-    mu_max: f64,
+    (knob, x_max): (Knob, f64),
     y: (f64, f64),
     series: &[(String, Vec<(f64, Spread)>)],
     rates: bool,
@@ -183,11 +227,11 @@ fn sweep_panel(
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0..mu_max, y.0..y.1)
+        .build_cartesian_2d(0.0..x_max, y.0..y.1)
         .map_err(text)?;
     chart
         .configure_mesh()
-        .x_desc("friction μ of the cuboid–end-effector pair")
+        .x_desc(knob.axis_label())
         .y_desc(y_desc)
         .label_style((FONT_NAME, 13))
         .axis_desc_style((FONT_NAME, 14))
@@ -196,9 +240,9 @@ fn sweep_panel(
         .map_err(text)?;
     for (i, (label, points)) in series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
-        // Series sharing a μ are nudged apart so their bars stay visible.
-        let dx = mu_max * 0.004 * (i as f64 - 0.5 * (series.len() as f64 - 1.0));
-        let line: Vec<(f64, f64)> = points.iter().map(|(mu, v)| (mu + dx, v.p50)).collect();
+        // Series sharing a value are nudged apart so their bars stay visible.
+        let dx = x_max * 0.004 * (i as f64 - 0.5 * (series.len() as f64 - 1.0));
+        let line: Vec<(f64, f64)> = points.iter().map(|(x, v)| (x + dx, v.p50)).collect();
         chart
             .draw_series(std::iter::once(PathElement::new(line.clone(), color.stroke_width(2))))
             .map_err(text)?
@@ -208,7 +252,7 @@ fn sweep_panel(
         if !rates {
             chart
                 .draw_series(
-                    points.iter().map(|(mu, v)| PathElement::new(vec![(mu + dx, v.p10), (mu + dx, v.p90)], color)),
+                    points.iter().map(|(x, v)| PathElement::new(vec![(x + dx, v.p10), (x + dx, v.p90)], color)),
                 )
                 .map_err(text)?;
         }
@@ -222,6 +266,10 @@ mod tests {
     use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationTotals};
 
     fn point(label: &str, friction: f64, successes: u64) -> SweepPoint {
+        point_of(Knob::Friction, label, friction, successes)
+    }
+
+    fn point_of(knob: Knob, label: &str, value: f64, successes: u64) -> SweepPoint {
         let mut totals = EvaluationTotals::default();
         for i in 0..10 {
             totals.record(if i < successes { EpisodeOutcome::Success } else { EpisodeOutcome::Fell }, 1.0, 20);
@@ -229,7 +277,8 @@ mod tests {
         let spread = (successes > 0).then_some(Spread { mean: 0.05, p10: 0.01, p50: 0.04, p90: 0.1 });
         SweepPoint {
             label: label.to_owned(),
-            friction,
+            knob,
+            value,
             seed: 0,
             totals,
             path_progress_before_lift_off_m: spread,
@@ -252,7 +301,7 @@ mod tests {
             by_label.iter().map(|(l, s)| (l.as_str(), s.len())).collect::<Vec<_>>(),
             [("fast", 2), ("robust", 1)]
         );
-        assert_eq!(by_label[0].1[0].friction, 0.1, "each series is sorted by friction");
+        assert_eq!(by_label[0].1[0].value, 0.1, "each series is sorted by the knob's value");
         let png = dir.path().join("sweep.png");
         draw(&read_back, &png).unwrap();
         let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
@@ -273,5 +322,21 @@ mod tests {
         assert!(e.contains("sweep.jsonl:3:"), "{e}");
         std::fs::write(&lines, "\n").unwrap();
         assert!(matches!(read(&lines), Err(ReadSweepError::Empty { .. })));
+    }
+
+    #[test]
+    fn a_delay_sweep_draws_and_a_file_mixing_knobs_is_refused_at_the_first_stranger() {
+        let dir = tempfile::tempdir().unwrap();
+        let lines = dir.path().join("sweep_action_delay.jsonl");
+        let delays = [point_of(Knob::ActionDelay, "robust", 0.0, 9), point_of(Knob::ActionDelay, "robust", 0.025, 4)];
+        let text: String = delays.iter().map(|p| serde_json::to_string(p).unwrap() + "\n").collect();
+        std::fs::write(&lines, &text).unwrap();
+        draw(&read(&lines).unwrap(), &dir.path().join("delay.png")).unwrap();
+        let mixed = text + &serde_json::to_string(&point("robust", 0.3, 1)).unwrap();
+        std::fs::write(&lines, mixed).unwrap();
+        match read(&lines) {
+            Err(ReadSweepError::MixedKnobs { line: 3, first: Knob::ActionDelay, found: Knob::Friction, .. }) => {}
+            other => panic!("expected the mixed knobs at line 3, got {other:?}"),
+        }
     }
 }
