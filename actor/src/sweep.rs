@@ -51,15 +51,18 @@ pub fn with_friction(config: &Config, friction: f64) -> Config {
 }
 
 /// `config` with `knob` at `value`: the friction as [`with_friction`] sets
-/// it; the acceleration limit as `control.joint_acceleration_limit_rad_s2`;
-/// the delay as `control.action_delay_s`, or, in a preset with
-/// `[randomisation]` (which draws the delay), as the range `[value, value]`.
+/// it; the acceleration limit as `control.joint_acceleration_limit_rad_s2`
+/// and the delay as `control.action_delay_s`, or, in a preset with
+/// `[randomisation]` (which draws both), as the range `[value, value]`.
 pub fn with_knob(config: &Config, knob: Knob, value: f64) -> Config {
     match knob {
         Knob::Friction => with_friction(config, value),
         Knob::JointAccelerationLimit => {
             let mut config = config.clone();
-            config.control.joint_acceleration_limit_rad_s2 = value;
+            match config.randomisation.as_mut() {
+                Some(r) => r.joint_acceleration_limit_rad_s2 = [value, value],
+                None => config.control.joint_acceleration_limit_rad_s2 = value,
+            }
             config
         }
         Knob::ActionDelay => {
@@ -281,6 +284,10 @@ mod tests {
         assert_eq!(d.randomisation.as_ref().unwrap().action_delay_s, [0.016, 0.016]);
         assert_eq!(d.control.action_delay_s, 0.0, "a preset that draws the delay takes it as a range");
         grasp_protocol::config::Validate::validate(&d, "").unwrap();
+        let a = with_knob(&robust, Knob::JointAccelerationLimit, 20.0);
+        assert_eq!(a.randomisation.as_ref().unwrap().joint_acceleration_limit_rad_s2, [20.0, 20.0]);
+        assert_eq!(a.control.joint_acceleration_limit_rad_s2, 0.0, "a preset that draws the bound takes it as a range");
+        grasp_protocol::config::Validate::validate(&a, "").unwrap();
         assert_eq!(with_knob(&robust, Knob::Friction, 0.4), with_friction(&robust, 0.4));
     }
 }

@@ -151,12 +151,13 @@ fn the_joint_peaks_follow_the_physics_steps_and_the_acceleration_bound_lowers_th
 }
 
 #[test]
-fn randomisation_draws_the_delay_and_the_noise_per_episode_after_everything_else() {
+fn randomisation_draws_the_delay_the_noise_and_the_acceleration_bound_per_episode_after_everything_else() {
     let base = Config::load(&common::repo().join("assets/config/robust.toml")).unwrap();
     let mut drawn = base.clone();
     let r = drawn.randomisation.as_mut().unwrap();
     r.action_delay_s = [0.01, 0.03];
     r.observation_noise_std = [0.0, 0.02];
+    r.joint_acceleration_limit_rad_s2 = [10.0, 40.0];
     let mut env = Environment::new(&drawn).unwrap();
     let mut fixed = Environment::new(&base).unwrap();
     let mut delays = Vec::new();
@@ -165,7 +166,8 @@ fn randomisation_draws_the_delay_and_the_noise_per_episode_after_everything_else
         fixed.reset(seed);
         let (d, f) = (env.draw().clone(), fixed.draw().clone());
         assert!((0.01..=0.03).contains(&d.action_delay_s) && (0.0..=0.02).contains(&d.observation_noise_std), "{d:?}");
-        assert_eq!((f.action_delay_s, f.observation_noise_std), (0.0, 0.0));
+        assert!((10.0..=40.0).contains(&d.joint_acceleration_limit_rad_s2), "{d:?}");
+        assert_eq!((f.action_delay_s, f.observation_noise_std, f.joint_acceleration_limit_rad_s2), (0.0, 0.0, 0.0));
         // Drawn last: the scene's own draws are those of the fixed ranges.
         assert_eq!(
             (d.end_effector_friction, d.cuboid_size_m, d.path.clone(), d.cuboid_offset_m),
@@ -177,4 +179,31 @@ fn randomisation_draws_the_delay_and_the_noise_per_episode_after_everything_else
     delays.sort_by(f64::total_cmp);
     delays.dedup();
     assert_eq!(delays.len(), 20, "the delay is not drawn anew each episode");
+}
+
+/// A drawn bound is the episode's: the wrist ramps up at the drawn rate,
+/// not at `control`'s (no bound) nor at another episode's.
+#[test]
+fn a_drawn_acceleration_bound_ramps_the_joints_of_its_episode() {
+    let base = Config::load(&common::repo().join("assets/config/robust.toml")).unwrap();
+    let mut drawn = base.clone();
+    // Slow enough that 150 ms of ramp stay below the commanded 3 rad/s.
+    drawn.randomisation.as_mut().unwrap().joint_acceleration_limit_rad_s2 = [4.0, 8.0];
+    let mut env = Environment::new(&drawn).unwrap();
+    let ramp_s = 3.0 * drawn.physics.control_period_s;
+    let mut bounds = Vec::new();
+    for seed in [3, 4, 5] {
+        env.reset(seed);
+        let bound = env.draw().joint_acceleration_limit_rad_s2;
+        for _ in 0..3 {
+            env.step([0.0, 3.0]);
+        }
+        let reached = env.joint_peaks().speed_rad_s[5];
+        // The simulated wrist follows its ramped command to within the servo's slack.
+        assert!(reached < 1.2 * bound * ramp_s, "seed {seed}: {reached} rad/s in {ramp_s} s at {bound} rad/s²");
+        assert!(reached > 0.6 * bound * ramp_s, "seed {seed}: {reached} rad/s in {ramp_s} s at {bound} rad/s²");
+        bounds.push(bound);
+    }
+    bounds.dedup();
+    assert_eq!(bounds.len(), 3, "the bound is not drawn anew each episode: {bounds:?}");
 }

@@ -387,4 +387,32 @@ fn a_delay_set_beside_randomisation_is_refused_naming_the_range_that_draws_it() 
         message.contains("observation.noise_std") && message.contains("randomisation.observation_noise_std"),
         "{message}"
     );
+    let text = robust.replace("joint_acceleration_limit_rad_s2 = 0.0", "joint_acceleration_limit_rad_s2 = 20.0");
+    assert_ne!(text, robust);
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(
+        message.contains("control.joint_acceleration_limit_rad_s2")
+            && message.contains("randomisation.joint_acceleration_limit_rad_s2"),
+        "{message}"
+    );
+}
+
+/// 0 means no bound, so a drawn range from 0 would mix "none" with bounds.
+#[test]
+fn a_drawn_acceleration_bound_from_zero_is_refused_naming_the_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let robust =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/robust.toml")).unwrap();
+    let text =
+        robust.replace("joint_acceleration_limit_rad_s2 = [0.0, 0.0]", "joint_acceleration_limit_rad_s2 = [0.0, 40.0]");
+    assert_ne!(text, robust);
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(
+        message.contains("randomisation.joint_acceleration_limit_rad_s2")
+            && message.contains("start the range above 0"),
+        "{message}"
+    );
+    let text = robust
+        .replace("joint_acceleration_limit_rad_s2 = [0.0, 0.0]", "joint_acceleration_limit_rad_s2 = [10.0, 40.0]");
+    load_variant(dir.path(), &text).unwrap();
 }

@@ -18,11 +18,6 @@ impl JointSpeedRamp {
         Self { limit_rad_s2, speeds_rad_s: [0.0; NUM_JOINTS] }
     }
 
-    /// A new episode: standing still.
-    pub fn reset(&mut self) {
-        self.speeds_rad_s = [0.0; NUM_JOINTS];
-    }
-
     /// One physics step of `dt_s` toward `target_rad_s`: the speeds to hold
     /// in it. Without a bound, the target itself.
     pub fn follow(&mut self, target_rad_s: &[f64; NUM_JOINTS], dt_s: f64) -> [f64; NUM_JOINTS] {
@@ -55,7 +50,7 @@ mod tests {
         }
         let later = ramp.follow(&target, 0.01);
         assert!((later[4] - 3.0).abs() < 1e-12 && (later[1] + 2.0).abs() < 1e-12, "{later:?}");
-        ramp.reset();
-        assert_eq!(ramp.follow(&[0.0; NUM_JOINTS], 0.01), [0.0; NUM_JOINTS]);
+        let mut again = JointSpeedRamp::new(10.0);
+        assert_eq!(again.follow(&[0.0; NUM_JOINTS], 0.01), [0.0; NUM_JOINTS], "a new ramp stands still");
     }
 }

@@ -43,6 +43,9 @@ pub struct EpisodeDraw {
     /// The episode's observation noise (std, the observation's units):
     /// `[randomisation]`'s draw, else `observation.noise_std`.
     pub observation_noise_std: f64,
+    /// The episode's bound on the joint speeds' change (rad/s², 0 = none):
+    /// `[randomisation]`'s draw, else `control.joint_acceleration_limit_rad_s2`.
+    pub joint_acceleration_limit_rad_s2: f64,
 }
 
 /// An episode's draw with the path it plans.
@@ -166,10 +169,19 @@ pub fn draw(config: &Config, rng: &mut ChaCha8Rng) -> Drawn {
     );
     // The control loop, drawn last so that the draws above stay what they
     // were; a fixed range draws nothing.
-    let (action_delay_s, observation_noise_std) = match (&config.randomisation, randomised) {
-        (Some(r), true) => (fixed_or_uniform(rng, r.action_delay_s), fixed_or_uniform(rng, r.observation_noise_std)),
-        _ => (config.control.action_delay_s, config.observation.noise_std),
-    };
+    let (action_delay_s, observation_noise_std, joint_acceleration_limit_rad_s2) =
+        match (&config.randomisation, randomised) {
+            (Some(r), true) => (
+                fixed_or_uniform(rng, r.action_delay_s),
+                fixed_or_uniform(rng, r.observation_noise_std),
+                fixed_or_uniform(rng, r.joint_acceleration_limit_rad_s2),
+            ),
+            _ => (
+                config.control.action_delay_s,
+                config.observation.noise_std,
+                config.control.joint_acceleration_limit_rad_s2,
+            ),
+        };
     let draw = EpisodeDraw {
         end_effector_friction: ee,
         desk_friction: desk,
@@ -181,6 +193,7 @@ pub fn draw(config: &Config, rng: &mut ChaCha8Rng) -> Drawn {
         randomised,
         action_delay_s,
         observation_noise_std,
+        joint_acceleration_limit_rad_s2,
     };
     Drawn { draw, path }
 }

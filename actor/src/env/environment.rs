@@ -245,7 +245,7 @@ impl Environment {
         self.scene.place_cuboid(&cuboid);
         self.steps = 0;
         self.delay = ActionDelay::new(d.action_delay_s, self.config.dt_s());
-        self.ramp.reset();
+        self.ramp = JointSpeedRamp::new(d.joint_acceleration_limit_rad_s2);
         self.peaks.reset();
         self.noise = ObservationNoise::new(d.observation_noise_std, seed);
         self.stable_for_s = 0.0;

@@ -169,6 +169,11 @@ impl Validate for Config {
             for (key, value, range) in [
                 ("control.action_delay_s", self.control.action_delay_s, "action_delay_s"),
                 ("observation.noise_std", self.observation.noise_std, "observation_noise_std"),
+                (
+                    "control.joint_acceleration_limit_rad_s2",
+                    self.control.joint_acceleration_limit_rad_s2,
+                    "joint_acceleration_limit_rad_s2",
+                ),
             ] {
                 if value != 0.0 {
                     return Err(InvalidValue::new(

@@ -82,6 +82,11 @@ pub struct RandomisationConfig {
     /// The same for `observation.noise_std`: the std of the noise on the
     /// measured entries (the observation's units).
     pub observation_noise_std: [f64; 2],
+    /// The same for `control.joint_acceleration_limit_rad_s2`: speedj's
+    /// bound on the commanded joint speeds (rad/s²). `[0, 0]` is no bound;
+    /// a range that draws starts above 0 (0 means no bound, not the
+    /// tightest one).
+    pub joint_acceleration_limit_rad_s2: [f64; 2],
 }
 
 /// A checked `[lo, hi]` range inside `[min, max]`.
@@ -115,6 +120,15 @@ impl Validate for RandomisationConfig {
         super::validate::in_range(p, "min_collar_clearance_m", self.min_collar_clearance_m, 0.0, 0.1)?;
         range(p, "action_delay_s", self.action_delay_s, 0.0, 1.0)?;
         range(p, "observation_noise_std", self.observation_noise_std, 0.0, 1.0)?;
+        range(p, "joint_acceleration_limit_rad_s2", self.joint_acceleration_limit_rad_s2, 0.0, 1000.0)?;
+        let [lo, hi] = self.joint_acceleration_limit_rad_s2;
+        if lo == 0.0 && hi > 0.0 {
+            return Err(InvalidValue::new(
+                join(p, "joint_acceleration_limit_rad_s2"),
+                self.joint_acceleration_limit_rad_s2,
+                "draws 0 (no bound) beside bounds: start the range above 0, or give [0, 0] for none",
+            ));
+        }
         if self.max_redraws > 1000 {
             return Err(InvalidValue::new(
                 join(p, "max_redraws"),
