@@ -12,7 +12,7 @@
 //!
 //! - `learner bench --scaling` (`deploy/bench.sh` group `scale`): the update
 //!   time per iteration (`ppo_update_ms_<N>_samples_<T>_threads`) with the
-//!   config's `[ppo]` (for robust.toml: 64 × 64, minibatch 512, 10 epochs)
+//!   config's `[ppo]` (for robust.toml: 128 × 128, minibatch 512, 10 epochs)
 //!   at N = 1,024, 4,096 and 16,384 samples and T = 1 and 2 libtorch
 //!   threads ([`SCALING`]).
 //!
