@@ -24,6 +24,10 @@
 #   scripted_robust  the controller on the robust preset's drawn scenes
 #   robust           assets/policies/robust.safetensors on drawn scenes (robust.toml)
 #   robust_fixed     the same policy on the report's scene (--fixed-scene; friction only)
+#   robust_rtde      assets/policies/robust_rtde.safetensors, trained with the
+#                    control loop drawn, on robust_rtde.toml's drawn scenes
+#                    (the control knobs only; the knob's value replaces its
+#                    drawn range, the other two stay drawn)
 #
 # Defaults: --out runs/sweep-<time>; --bin DIR takes the actor and learner
 # binaries from DIR instead of building release ones.
@@ -75,6 +79,7 @@ series=(
   "scripted_robust|$configs/robust.toml|scripted|friction joint_acceleration_limit action_delay|"
   "robust|$configs/robust.toml|$policies/robust.safetensors|friction joint_acceleration_limit action_delay|"
   "robust_fixed|$configs/robust.toml|$policies/robust.safetensors|friction|--fixed-scene"
+  "robust_rtde|$configs/robust_rtde.toml|$policies/robust_rtde.safetensors|joint_acceleration_limit action_delay|"
 )
 
 # The file a knob's points go to: sweep.jsonl for friction (as before the

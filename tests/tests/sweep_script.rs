@@ -42,13 +42,13 @@ fn every_knob_gets_its_series_its_lines_and_its_plot() {
             Knob::JointAccelerationLimit,
             "sweep_joint_acceleration_limit",
             vec![20.0],
-            vec!["fast", "robust", "scripted", "scripted_robust"],
+            vec!["fast", "robust", "robust_rtde", "scripted", "scripted_robust"],
         ),
         (
             Knob::ActionDelay,
             "sweep_action_delay",
             vec![0.0, 0.016],
-            vec!["fast", "robust", "scripted", "scripted_robust"],
+            vec!["fast", "robust", "robust_rtde", "scripted", "scripted_robust"],
         ),
     ] {
         let text = std::fs::read_to_string(out.join(format!("{file}.jsonl"))).unwrap();
