@@ -21,7 +21,7 @@
 //! starts from episode i of the same study seed set, so two points of one
 //! sweep differ in the knob alone.
 
-use grasp_protocol::config::Config;
+use grasp_protocol::config::{Config, RandomisationConfig};
 use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest, EvaluationTotals};
 use grasp_protocol::sweep::{Knob, Spread, SweepPoint};
 
@@ -57,23 +57,31 @@ pub fn with_friction(config: &Config, friction: f64) -> Config {
 pub fn with_knob(config: &Config, knob: Knob, value: f64) -> Config {
     match knob {
         Knob::Friction => with_friction(config, value),
-        Knob::JointAccelerationLimit => {
-            let mut config = config.clone();
-            match config.randomisation.as_mut() {
-                Some(r) => r.joint_acceleration_limit_rad_s2 = [value, value],
-                None => config.control.joint_acceleration_limit_rad_s2 = value,
-            }
-            config
-        }
-        Knob::ActionDelay => {
-            let mut config = config.clone();
-            match config.randomisation.as_mut() {
-                Some(r) => r.action_delay_s = [value, value],
-                None => config.control.action_delay_s = value,
-            }
-            config
-        }
+        Knob::JointAccelerationLimit => drawn_or_set(
+            config,
+            value,
+            |r| &mut r.joint_acceleration_limit_rad_s2,
+            |c| &mut c.control.joint_acceleration_limit_rad_s2,
+        ),
+        Knob::ActionDelay => drawn_or_set(config, value, |r| &mut r.action_delay_s, |c| &mut c.control.action_delay_s),
     }
+}
+
+/// `config` with a control-loop value fixed at `value`: its drawn range
+/// (`range`) as `[value, value]` in a preset with `[randomisation]`, else
+/// its `[control]` key (`key`).
+fn drawn_or_set(
+    config: &Config,
+    value: f64,
+    range: fn(&mut RandomisationConfig) -> &mut [f64; 2],
+    key: fn(&mut Config) -> &mut f64,
+) -> Config {
+    let mut config = config.clone();
+    match config.randomisation.as_mut() {
+        Some(r) => *range(r) = [value, value],
+        None => *key(&mut config) = value,
+    }
+    config
 }
 
 /// How one episode picked, measured after every control step.

@@ -27,7 +27,7 @@ pub enum Knob {
 }
 
 impl Knob {
-    /// Every knob, in the order `deploy/sweep.sh` runs their series.
+    /// Every knob.
     pub const ALL: [Knob; 3] = [Knob::Friction, Knob::JointAccelerationLimit, Knob::ActionDelay];
 
     /// The knob's name in a sweep line and in `actor sweep`'s flag
@@ -37,24 +37,6 @@ impl Knob {
             Knob::Friction => "friction",
             Knob::JointAccelerationLimit => "joint_acceleration_limit",
             Knob::ActionDelay => "action_delay",
-        }
-    }
-
-    /// The axis a plot of the knob's series draws its values on, with the unit.
-    pub fn axis_label(self) -> &'static str {
-        match self {
-            Knob::Friction => "friction μ of the cuboid–end-effector pair",
-            Knob::JointAccelerationLimit => "joint acceleration limit (rad/s², speedj's a)",
-            Knob::ActionDelay => "action delay (ms, observation to effect)",
-        }
-    }
-
-    /// The factor from a point's value to its axis position (the delay is
-    /// drawn in ms, the others as they are).
-    pub fn axis_scale(self) -> f64 {
-        match self {
-            Knob::ActionDelay => 1000.0,
-            Knob::Friction | Knob::JointAccelerationLimit => 1.0,
         }
     }
 }

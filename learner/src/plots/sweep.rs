@@ -84,19 +84,18 @@ pub enum ReadSweepError {
 pub fn read(path: &Path) -> Result<Vec<SweepPoint>, ReadSweepError> {
     let io = |source| ReadSweepError::Io { path: path.to_owned(), source };
     let file = std::fs::File::open(path).map_err(io)?;
-    let mut points = Vec::new();
+    let mut points: Vec<SweepPoint> = Vec::new();
     for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
         let line = line.map_err(io)?;
         if line.trim().is_empty() {
             continue;
         }
-        let point = serde_json::from_str(&line).map_err(|e| ReadSweepError::Line {
+        let point: SweepPoint = serde_json::from_str(&line).map_err(|e| ReadSweepError::Line {
             path: path.to_owned(),
             line: i + 1,
             message: e.to_string(),
         })?;
-        let point: SweepPoint = point;
-        if let Some(first) = points.first().map(|p: &SweepPoint| p.knob) {
+        if let Some(first) = points.first().map(|p| p.knob) {
             if point.knob != first {
                 return Err(ReadSweepError::MixedKnobs {
                     path: path.to_owned(),
@@ -139,7 +138,8 @@ fn series(points: &[SweepPoint]) -> Vec<(String, Vec<&SweepPoint>)> {
 pub fn draw(points: &[SweepPoint], output: &Path) -> Result<(), PlotError> {
     register();
     let knob = points.first().map_or(Knob::Friction, |p| p.knob);
-    let x_of = |p: &SweepPoint| p.value * knob.axis_scale();
+    let (name, axis, scale) = knob_axis(knob);
+    let x_of = |p: &SweepPoint| p.value * scale;
     let series = series(points);
     let x_max = points.iter().map(x_of).fold(0.0, f64::max).max(0.1) * 1.05;
     let episodes = points.iter().map(|p| p.totals.episodes).max().unwrap_or(0);
@@ -147,7 +147,7 @@ pub fn draw(points: &[SweepPoint], output: &Path) -> Result<(), PlotError> {
         let (title, panels) = root.split_vertically(44);
         title
             .titled(
-                &format!("{} sweep: {episodes} episodes per point, the same seeds at every value", knob_title(knob)),
+                &format!("{name} sweep: {episodes} episodes per point, the same seeds at every value"),
                 (FONT_NAME, 24),
             )
             .map_err(text)?;
@@ -162,7 +162,7 @@ pub fn draw(points: &[SweepPoint], output: &Path) -> Result<(), PlotError> {
                 (label.clone(), s.iter().map(|p| (x_of(p), rate(p))).collect())
             })
             .collect();
-        let x = (knob, x_max);
+        let x = (axis, x_max);
         sweep_panel(&panels[0], "success rate", "success rate", x, (0.0, 1.02), &success, true)?;
         let measure = |f: fn(&SweepPoint) -> Option<Spread>| -> Vec<(String, Vec<(f64, Spread)>)> {
             series
@@ -193,12 +193,16 @@ pub fn draw(points: &[SweepPoint], output: &Path) -> Result<(), PlotError> {
     })
 }
 
-/// The title's name of `knob`'s sweep.
-fn knob_title(knob: Knob) -> &'static str {
+/// How a plot names `knob`: its title's name, its axis (with the unit),
+/// and the factor from a point's value to its axis position (the delay is
+/// drawn in ms, the others as they are).
+fn knob_axis(knob: Knob) -> (&'static str, &'static str, f64) {
     match knob {
-        Knob::Friction => "Friction",
-        Knob::JointAccelerationLimit => "Joint acceleration limit",
-        Knob::ActionDelay => "Action delay",
+        Knob::Friction => ("Friction", "friction μ of the cuboid–end-effector pair", 1.0),
+        Knob::JointAccelerationLimit => {
+            ("Joint acceleration limit", "joint acceleration limit (rad/s², speedj's a)", 1.0)
+        }
+        Knob::ActionDelay => ("Action delay", "action delay (ms, observation to effect)", 1000.0),
     }
 }
 
@@ -211,13 +215,13 @@ fn extent(series: &[(String, Vec<(f64, Spread)>)]) -> (f64, f64) {
 }
 
 /// One panel: each series' medians as a line with dots, its 10–90 % as bars
-/// (none for `rates`), against the knob's axis `x` (the knob, the axis's
-/// end); a legend naming every series.
+/// (none for `rates`), against the knob's axis `x` (its name, its end); a
+/// legend naming every series.
 fn sweep_panel(
     area: &Area<'_>,
     title: &str,
     y_desc: &str,
-    (knob, x_max): (Knob, f64),
+    (x_desc, x_max): (&str, f64),
     y: (f64, f64),
     series: &[(String, Vec<(f64, Spread)>)],
     rates: bool,
@@ -231,7 +235,7 @@ fn sweep_panel(
         .map_err(text)?;
     chart
         .configure_mesh()
-        .x_desc(knob.axis_label())
+        .x_desc(x_desc)
         .y_desc(y_desc)
         .label_style((FONT_NAME, 13))
         .axis_desc_style((FONT_NAME, 14))
