@@ -76,7 +76,9 @@ fn hashes(config: &Config) -> [u64; 3] {
 fn a_preset_without_randomisation_is_the_fixed_scene_bit_for_bit() {
     let pins = [
         ("report.toml", common::report_config(), [0xd598_59cb_2949_5cf3, 0xc924_e250_6f74_02ad, 0]),
-        ("fast.toml", common::fast_config(), [0x1d74_0712_9bad_810c, 0x24c4_2ebf_2cc3_ee03, 0x595e_5ee7_0d77_a90f]),
+        // The learned hash moved once on purpose: a policy file's normaliser
+        // statistics now act at the f32 precision the training actors had.
+        ("fast.toml", common::fast_config(), [0x1d74_0712_9bad_810c, 0x24c4_2ebf_2cc3_ee03, 0x8203_009b_43dd_ac05]),
     ];
     for (name, config, pinned) in pins {
         let now = hashes(&config);

@@ -17,7 +17,7 @@
 
 use std::path::Path;
 
-use grasp_protocol::policy::{PolicySnapshot, StdParameterisation};
+use grasp_protocol::policy::{at_shipped_precision, PolicySnapshot, StdParameterisation};
 
 use crate::protobuf::{bytes, int};
 
@@ -80,7 +80,8 @@ pub fn encode(policy: &PolicySnapshot, action_limits: &[f64]) -> Result<Vec<u8>,
     if let Some(n) = policy.normaliser() {
         let dim = layout.observation_dim;
         let mean: Vec<f32> = n.statistics.mean.iter().map(|&m| m as f32).collect();
-        let std: Vec<f32> = n.statistics.var.iter().map(|&v| (v + n.epsilon).sqrt() as f32).collect();
+        let std: Vec<f32> =
+            n.statistics.var.iter().map(|&v| (at_shipped_precision(v) + n.epsilon).sqrt() as f32).collect();
         graph.floats("normaliser.mean", &[dim as i64], &mean);
         graph.floats("normaliser.std", &[dim as i64], &std);
         graph.floats("normaliser.clip_min", &[], &[-(n.clip as f32)]);

@@ -26,4 +26,4 @@ pub use snapshot::{
     ForwardError, PolicyBuildError, PolicyLoadError, PolicySaveError, PolicyScratch, PolicySnapshot, FINGERPRINT_KEY,
     LAYOUT_KEY, NORMALISER_KEY, NORMALISER_TENSORS, VERSION_KEY,
 };
-pub use statistics::{ObservationNormaliser, RunningStatistics, StatisticsMergeError};
+pub use statistics::{at_shipped_precision, ObservationNormaliser, RunningStatistics, StatisticsMergeError};

@@ -109,7 +109,19 @@ impl RunningStatistics {
     }
 }
 
-/// `(x − mean) / sqrt(var + epsilon)`, clipped to `±clip`, entry by entry.
+/// A statistic as policies act on it: rounded to f32, the precision the
+/// weights message ships it in ([`crate::transport::NormaliserStats`]).
+///
+/// The learner keeps its running statistics in f64 and writes them to policy
+/// files in f64, but every normalisation of an observation (the actors',
+/// the learner's for the loss, a policy file's in `actor eval`, the ONNX
+/// export's) goes through this rounding, so all of them see the same inputs.
+pub fn at_shipped_precision(statistic: f64) -> f64 {
+    f64::from(statistic as f32)
+}
+
+/// `(x − mean) / sqrt(var + epsilon)`, clipped to `±clip`, entry by entry,
+/// with mean and variance at [`at_shipped_precision`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ObservationNormaliser {
     /// The learner's running statistics of raw observations.
@@ -124,7 +136,9 @@ impl ObservationNormaliser {
     /// Normalises one raw observation into `out` (same length as `raw`).
     pub fn normalise_into(&self, raw: &[f32], out: &mut [f32]) {
         for (i, (o, &x)) in out.iter_mut().zip(raw).enumerate() {
-            let z = (f64::from(x) - self.statistics.mean[i]) / (self.statistics.var[i] + self.epsilon).sqrt();
+            let mean = at_shipped_precision(self.statistics.mean[i]);
+            let var = at_shipped_precision(self.statistics.var[i]);
+            let z = (f64::from(x) - mean) / (var + self.epsilon).sqrt();
             *o = z.clamp(-self.clip, self.clip) as f32;
         }
     }
@@ -178,6 +192,31 @@ mod tests {
     fn merging_different_dims_is_refused() {
         let mut a = RunningStatistics::new(2);
         assert_eq!(a.merge(&RunningStatistics::new(3)), Err(StatisticsMergeError { left: 2, right: 3 }));
+    }
+
+    /// Regression: a policy file keeps f64 statistics, the weights message
+    /// f32 ones, and `actor eval` on a file judged 3 of 500 episodes
+    /// otherwise than the training actors had on the same seeds.
+    #[test]
+    fn a_normaliser_normalises_as_its_shipped_f32_form_does() {
+        let full = ObservationNormaliser {
+            statistics: RunningStatistics { count: 7.0, mean: vec![0.1, -1.0 / 3.0], var: vec![1.0 / 3.0, 0.07] },
+            clip: 10.0,
+            epsilon: 1e-8,
+        };
+        let shipped = crate::transport::NormaliserStats::from_normaliser(Some(&full)).to_normaliser(2).unwrap();
+        assert_ne!(shipped.statistics, full.statistics, "the statistics must not be f32-exact for this test");
+        let (mut a, mut b) = ([0.0f32; 2], [0.0f32; 2]);
+        let mut unrounded_differs = false;
+        for k in 0..1000 {
+            let raw = [k as f32 * 0.0137 - 5.0, (k as f32 * 0.31).sin() * 2.0];
+            full.normalise_into(&raw, &mut a);
+            shipped.normalise_into(&raw, &mut b);
+            assert_eq!(a, b, "raw {raw:?}");
+            let z = (f64::from(raw[0]) - 0.1) / (1.0f64 / 3.0 + 1e-8).sqrt();
+            unrounded_differs |= z as f32 != a[0];
+        }
+        assert!(unrounded_differs, "f64 statistics would have changed some input: the test can fail");
     }
 
     #[test]
