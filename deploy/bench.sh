@@ -28,6 +28,7 @@ short=0
 # that prints them.
 declare -A group_lines=(
   [sim]="physics_step_us control_step_us env_steps_per_s mujoco_physics_step_us"
+  [velocity_arm]="velocity_arm_physics_step_us velocity_arm_control_step_us velocity_arm_env_steps_per_s mujoco_velocity_arm_physics_step_us"
   [ppo]="ppo_iteration_ms ppo_samples_per_s"
   [ipc]="ipc_batch_latency_us_p50 ipc_batch_latency_us_p99 uds_batch_latency_us_p50 wakeup_floor_us_p50 ipc_weights_1mib_us_p50 uds_weights_1mib_us_p50"
   [train]="train_env_steps_per_s"
@@ -37,6 +38,7 @@ declare -A group_lines=(
 )
 declare -A group_bins=(
   [sim]="actor"
+  [velocity_arm]="actor"
   [ppo]="learner"
   [ipc]="ipc-bench"
   [train]="actor learner"
@@ -44,12 +46,13 @@ declare -A group_bins=(
   [tunnel]="grasp-tunnel"
   [scale]="actor learner"
 )
-group_order=(sim ppo ipc train remote tunnel scale)
+group_order=(sim velocity_arm ppo ipc train remote tunnel scale)
 group_command() {
   local short_flag=()
   [ "$short" = 1 ] && short_flag=(--short)
   case "$1" in
     sim) sim_bench ;;
+    velocity_arm) sim_bench velocity ;;
     ppo) "$bin/learner" bench --config "$config" "${short_flag[@]}" ;;
     ipc) "$bin/ipc-bench" "${short_flag[@]}" ;;
     train) train_bench 2 train_env_steps_per_s ;;
@@ -73,22 +76,25 @@ sim_seconds() {
   if [ "$short" = 1 ]; then echo 0.05; else echo 5; fi
 }
 
-# sim_bench: actor bench's lines, then mujoco_physics_step_us: MuJoCo
+# sim_bench [ARM]: actor bench's lines, then mujoco_physics_step_us: MuJoCo
 # stepping the same scene (deploy/peer/mujoco_step.py, from the same
 # config) from the state actor bench measured in (--hold-state). MuJoCo that
 # cannot be installed fails the line (exit 1), with deploy/peer/mujoco.sh's
-# reason on stderr.
+# reason on stderr. ARM (torque_servo or velocity; default the config's
+# physics.arm) replaces the arm model on both sides; the binaries name the
+# lines after it.
 sim_bench() {
-  local dir site
+  local dir site arm_flag=()
+  [ -n "${1:-}" ] && arm_flag=(--arm "$1")
   dir="$(mktemp -d)"
-  "$bin/actor" bench --config "$config" --seconds "$(sim_seconds)" --hold-state "$dir/hold.json"
+  "$bin/actor" bench --config "$config" --seconds "$(sim_seconds)" --hold-state "$dir/hold.json" "${arm_flag[@]}"
   if ! site="$(deploy/peer/mujoco.sh)"; then
     echo "bench.sh: mujoco_physics_step_us: cannot install MuJoCo (deploy/peer/mujoco.sh above says why; it needs python3 3.11 to 3.14 with pip, and PyPI)" >&2
     rm -rf "$dir"
     exit 1
   fi
   PYTHONPATH="$site" python3 -S deploy/peer/mujoco_step.py --config "$config" --seconds "$(sim_seconds)" \
-    --hold-state "$dir/hold.json"
+    --hold-state "$dir/hold.json" "${arm_flag[@]}"
   rm -rf "$dir"
 }
 

@@ -10,6 +10,7 @@ use serde::Serialize;
 use crate::env::Environment;
 use crate::policy::{Policy, ScriptedPolicy};
 use crate::scene::{BodyState, ContactFlags};
+use grasp_protocol::config::ArmModel;
 use grasp_protocol::seeds::SeedSet;
 
 /// One benchmark line: `{"name": ..., "value": ..., "unit": ...}`.
@@ -121,7 +122,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// on the end effector (median); `control_step_us`: one environment step in
 /// the same state (controller, all substeps, judging, observation; median);
 /// `env_steps_per_s`: environment steps per second on one core with the
-/// scripted policy, resets included. The held state is written to
+/// scripted policy, resets included (named by [`line_names`] for the
+/// config's arm model). The held state is written to
 /// `hold_state` (one JSON object, [`HoldState`]) after the first two lines
 /// are measured; only writing it can fail.
 pub fn run(
@@ -208,9 +210,22 @@ pub fn run(
         }
     }
     let elapsed = start.elapsed().as_secs_f64();
+    let [physics_name, control_name, steps_name] = line_names(config.physics.arm);
     Ok(vec![
-        BenchLine { name: "physics_step_us", value: physics, unit: "us" },
-        BenchLine { name: "control_step_us", value: control, unit: "us" },
-        BenchLine { name: "env_steps_per_s", value: steps as f64 / elapsed, unit: "steps/s" },
+        BenchLine { name: physics_name, value: physics, unit: "us" },
+        BenchLine { name: control_name, value: control, unit: "us" },
+        BenchLine { name: steps_name, value: steps as f64 / elapsed, unit: "steps/s" },
     ])
+}
+
+/// The three lines' names for an arm model: `physics_step_us`,
+/// `control_step_us`, `env_steps_per_s` for the torque servos, the same
+/// with `velocity_arm_` before them for the velocity-driven arm.
+pub fn line_names(arm: ArmModel) -> [&'static str; 3] {
+    match arm {
+        ArmModel::TorqueServo => ["physics_step_us", "control_step_us", "env_steps_per_s"],
+        ArmModel::Velocity => {
+            ["velocity_arm_physics_step_us", "velocity_arm_control_step_us", "velocity_arm_env_steps_per_s"]
+        }
+    }
 }

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+use grasp_protocol::config::ArmModel;
 use grasp_protocol::logging::LogArgs;
 use grasp_protocol::process::ProcessArgs;
 
@@ -59,6 +60,10 @@ pub(crate) enum Command {
         /// more (or less) converged contact and joint solver.
         #[arg(long)]
         solver_iterations: Option<u32>,
+        /// Replaces `physics.arm`: `torque_servo` or `velocity` (the same
+        /// episodes on the other arm model).
+        #[arg(long, value_parser = ArmModel::from_name)]
+        arm: Option<ArmModel>,
     },
     /// A sweep of one knob: for each value of `--friction` (the
     /// cuboid–end-effector pair's μ), `--joint-acceleration-limit` (rad/s²)
@@ -193,6 +198,10 @@ pub(crate) enum Command {
         /// Replaces `physics.solver_iterations`.
         #[arg(long)]
         solver_iterations: Option<u32>,
+        /// Replaces `physics.arm`: `torque_servo` or `velocity` (the same
+        /// episodes on the other arm model).
+        #[arg(long, value_parser = ArmModel::from_name)]
+        arm: Option<ArmModel>,
         /// Prints only this line's number (for scripts), not the JSON lines.
         #[arg(long, value_name = "NAME")]
         value_of: Option<String>,

@@ -3,7 +3,8 @@
 //! - `actor eval --config FILE --policy scripted|zero|random|WEIGHTS_FILE --episodes N --seed S [--trace FILE]
 //!   [--render FILE.gif]` prints one JSON object: episodes, successes, success_rate, mean_return, mean_length, the
 //!   sums they come from and how the episodes ended (`grasp_protocol::evaluation::EvaluationTotals`), and
-//!   `joint_peaks`: the largest joint speeds and accelerations of any physics step, beside the URDF's speed limits;
+//!   `joint_peaks`: the largest joint speeds and accelerations of any physics step, beside the URDF's speed limits
+//!   (and, for `physics.arm = "velocity"`, the largest torques the motion needed and the steps past the effort limits);
 //!   `--render` draws the episodes, one after another, as an animated GIF (`grasp_actor::render`).
 //! - `actor ceiling --config FILE --out VERDICTS.jsonl [--try-policy FILE]... [--judge FILE] [--tries N]` searches
 //!   each draw of the final evaluation for a controller that picks it and prints the ceiling and its table by
@@ -155,11 +156,12 @@ fn run(command: Command) -> anyhow::Result<()> {
             fixed_scene,
             render,
             solver_iterations,
+            arm,
         } => {
             let config = load_config(&config_path)?;
             let config = if fixed_scene { config.at_fixed_scene() } else { config };
             let config = config
-                .with_overrides(&Overrides { solver_iterations, ..Overrides::default() })
+                .with_overrides(&Overrides { solver_iterations, arm, ..Overrides::default() })
                 .map_err(|e| BadInput(e.to_string()))?;
             let mut policy = make_policy(&policy, &config)?;
             let mut env = build_environment(&config, &config_path)?;
@@ -197,6 +199,9 @@ fn run(command: Command) -> anyhow::Result<()> {
                 "speed_rad_s": peaks.peaks.speed_rad_s,
                 "acceleration_rad_s2": peaks.peaks.acceleration_rad_s2,
                 "speed_limits_rad_s": env.joint_speed_limits_rad_s(),
+                "torque_nm": peaks.peaks.torque_nm,
+                "steps_over_effort_limit": peaks.peaks.steps_over_effort_limit,
+                "effort_limits_nm": env.scene().motor_torque_limits_nm(),
             });
             println!("{json}");
             Ok(())
@@ -359,9 +364,9 @@ fn run(command: Command) -> anyhow::Result<()> {
             println!("end {}", end.as_deref().unwrap_or("none"));
             Ok(())
         }
-        Command::Bench { config: config_path, seconds, hold_state, solver_iterations, value_of } => {
+        Command::Bench { config: config_path, seconds, hold_state, solver_iterations, arm, value_of } => {
             let config = load_config(&config_path)?
-                .with_overrides(&Overrides { solver_iterations, ..Overrides::default() })
+                .with_overrides(&Overrides { solver_iterations, arm, ..Overrides::default() })
                 .map_err(|e| BadInput(e.to_string()))?;
             let mut env = build_environment(&config, &config_path)?;
             // Created now, so a path that cannot be written fails before the search for the held state.

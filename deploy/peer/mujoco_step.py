@@ -1,13 +1,26 @@
 #!/usr/bin/env python3
 """MuJoCo's cost of one physics step of grasp's scene, for `deploy/bench.sh`.
 
-Prints one JSON line on stdout, {"name": "mujoco_physics_step_us", ...};
-everything else (version, solver, contacts, the held state's checks) goes to
-stderr. Run it with the pinned MuJoCo (deploy/peer/mujoco.sh) after
-`actor bench --hold-state FILE.json` with the same config:
+Prints one JSON line on stdout, {"name": "mujoco_physics_step_us", ...} for
+the torque-servo arm, {"name": "mujoco_velocity_arm_physics_step_us", ...}
+for the velocity arm; everything else (the arm model, version, solver,
+contacts, the held state's checks) goes to stderr. Run it with the pinned
+MuJoCo (deploy/peer/mujoco.sh) after `actor bench --hold-state FILE.json`
+with the same config:
 
   PYTHONPATH="$(deploy/peer/mujoco.sh)" python3 -S deploy/peer/mujoco_step.py \\
-      --config assets/config/report.toml --hold-state FILE.json
+      --config assets/config/report.toml --hold-state FILE.json [--arm velocity]
+
+The arm's six joints are driven as the config's `[physics] arm` has rapier
+drive them (--arm overrides it; without either, torque_servo):
+- torque_servo: position servos on the held angles, with gains from
+  control.servo_stiffness_per_s2 and servo_damping_per_s and torques within
+  the URDF's effort limits, as rapier's torque-bounded motors;
+- velocity: velocity actuators (MJCF <velocity>: force = kv (command - q̇),
+  no force limit) commanding the held state's joint speeds, held constant,
+  with kv so stiff that the joints follow their commands and contacts
+  barely push the arm back, as rapier's velocity-driven arm, which follows
+  its commanded joint speeds exactly.
 
 The scene is built from the project's own files, as rapier's is
 (actor/src/scene/build.rs): the arm's and the end effector's URDF merged into
@@ -18,7 +31,8 @@ from the TOML config. Contacts between arm links are off, as rapier's
 DISABLE_SELF_CONTACTS has them. The state is the one `actor bench` measures
 in: the cuboid held in the collar after the scripted turn, read from the
 --hold-state file. Exit status 1 if the cuboid does not stay held (no number
-is printed for a different scene), 2 on bad input.
+is printed for a different scene), 2 on bad input (including an unknown
+`[physics] arm`).
 """
 
 import argparse
@@ -46,6 +60,31 @@ DESK_SLAB_M = 0.05
 # conaffinity 0); the cuboid and the desk collide with everything.
 ARM_CONTYPE, ARM_CONAFFINITY = 2, 0
 WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 3
+# The arm models (the config's `[physics] arm`) and each one's JSON line name.
+ARM_MODELS = {
+    "torque_servo": "mujoco_physics_step_us",
+    "velocity": "mujoco_velocity_arm_physics_step_us",
+}
+DEFAULT_ARM = "torque_servo"
+# The velocity arm's gain, per joint: kv = VELOCITY_KV_STEPS * I / dt, I the
+# joint's effective inertia (its diagonal of the joint-space inertia in the
+# held pose, as set_servo_gains uses), so kv / I * dt = VELOCITY_KV_STEPS.
+# implicitfast integrates the actuators' -kv q̇ implicitly, with M + dt kv in
+# place of M: a joint's speed error shrinks by 1 / (1 + kv / I * dt) per step,
+# stably for any kv (explicit Euler would need kv / I * dt < 2), and contact
+# forces move the arm about kv / I * dt times less than they would a free
+# one. What is left is the steady error load / kv: in the report config's
+# held state the loads are gravity's 52, 35 and 2.8 N m on the shoulder,
+# elbow and wrist 1, and the cuboid's 0.14 N m on wrist 3 through the collar
+# (wrist 3's own inertia, 0.0007 kg m^2, is far below the held cuboid's, so
+# it is the softest joint against it). 1e4 keeps every joint within 1e-4
+# rad of its commanded angle at the end of a 0.75 s stretch (speed errors
+# under 1e-4 rad/s, briefly 5e-4 on wrist 3 as contacts change), and the arm
+# then stands in for rapier's exact one: the cuboid moves as with 1e5 or 1e6,
+# to 0.1 mm of drift and 0.4 mm of height. 1e3 lets wrist 3 lag 1e-3 rad,
+# more than its whole commanded motion (0.8 mrad). 1e2 to 1e6 all run stably
+# and hold the cuboid (checked with --gain-scale).
+VELOCITY_KV_STEPS = 1e4
 
 
 def log(*args):
@@ -122,8 +161,9 @@ def arm_joints(arm_path):
     return joints
 
 
-def build(config, config_dir, integrator):
-    """The compiled model, with the names the measurement needs."""
+def build(config, config_dir, integrator, arm):
+    """The compiled model, with the names the measurement needs; `arm` is
+    one of ARM_MODELS."""
     scene, physics, control = config["scene"], config["physics"], config["control"]
     arm_path = os.path.join(config_dir, scene["robot_urdf"])
     ee_path = os.path.join(config_dir, scene["end_effector_urdf"])
@@ -175,20 +215,28 @@ def build(config, config_dir, integrator):
     spec.option.timestep = physics["control_period_s"] / physics["substeps_per_control_step"]
     spec.option.gravity = [0.0, 0.0, -scene["gravity_m_s2"]]
     # The servos' damping (below) is far too stiff for explicit Euler at this
-    # dt (kv/I * dt = 2.5): "implicitfast" integrates actuator damping
-    # implicitly, as rapier's solver treats its motor constraints. The
+    # dt (kv/I * dt = 2.5 for the torque servos, VELOCITY_KV_STEPS for the
+    # velocity arm): "implicitfast" integrates actuator damping implicitly,
+    # as rapier's solver treats its motor constraints. The
     # constraint solver stays MuJoCo's default (Newton, its iterations and
     # tolerance) unless --solver says otherwise.
     spec.option.integrator = integrator
 
-    # Placeholder servos; their gains are set from the held pose's joint
-    # inertias below, once the model exists.
+    # Placeholder actuators; their gains are set from the held pose's joint
+    # inertias below, once the model exists (set_servo_gains,
+    # set_velocity_gains). Both are MuJoCo's affine actuators,
+    # force = gain * ctrl + bias: position servos (ctrl: the reference angle)
+    # within the URDF's efforts, or velocity actuators (ctrl: the commanded
+    # joint speed) with no force limit, as rapier's velocity arm has none.
     for name, effort in joints:
         act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.forcerange = [-effort, effort]
+        if arm == "torque_servo":
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.forcerange = [-effort, effort]
+        else:
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
     model = spec.compile()
     return model, [name for name, _ in joints], tool_point, flange_to_ee
 
@@ -209,6 +257,22 @@ def set_servo_gains(model, data, dofs, stiffness_per_s2, damping_per_s):
     return [round(float(full[d, d]), 4) for d in dofs]
 
 
+def set_velocity_gains(model, data, dofs, kv_steps):
+    """MuJoCo velocity actuators (MJCF <velocity>: gain kv, bias -kv q̇, so
+    force = kv (ctrl - q̇), ctrl the commanded joint speed), with
+    kv = kv_steps * I_eff / dt, I_eff as in set_servo_gains. Returns the
+    inertias and the gains."""
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    gains = []
+    for i, dof in enumerate(dofs):
+        kv = kv_steps * full[dof, dof] / model.opt.timestep
+        model.actuator_gainprm[i, 0] = kv
+        model.actuator_biasprm[i, :3] = [0.0, 0.0, -kv]
+        gains.append(float(kv))
+    return [round(float(full[d, d]), 4) for d in dofs], gains
+
+
 def quat_to_mat(q):
     m = np.zeros(9)
     mujoco.mju_quat2Mat(m, np.asarray(q, dtype=float))
@@ -226,6 +290,11 @@ def cuboid_lowest_z(model, data, body):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default="assets/config/report.toml", help="the TOML config (as actor bench's)")
+    parser.add_argument("--arm", choices=list(ARM_MODELS),
+                        help="the arm's joint drive: torque_servo (position servos within the URDF's efforts; JSON "
+                             "line mujoco_physics_step_us) or velocity (stiff velocity actuators following the held "
+                             "joint speeds; mujoco_velocity_arm_physics_step_us) (default: the config's "
+                             f"[physics] arm, else {DEFAULT_ARM})")
     parser.add_argument("--hold-state", required=True, help="the file `actor bench --hold-state` wrote")
     parser.add_argument("--seconds", type=float, default=5.0, help="seconds spent measuring, each way (default 5)")
     parser.add_argument("--warmup-s", type=float, default=0.25, help="simulated seconds before measuring (default 0.25)")
@@ -234,7 +303,8 @@ def main():
     parser.add_argument("--solver", choices=["newton", "cg", "pgs"], help="constraint solver (default: MuJoCo's, Newton)")
     parser.add_argument("--iterations", type=int, help="solver iterations (default: MuJoCo's)")
     parser.add_argument("--integrator", default="implicitfast", choices=["euler", "implicitfast", "implicit", "rk4"])
-    parser.add_argument("--gain-scale", type=float, default=1.0, help="multiplies the servo gains (to check their effect)")
+    parser.add_argument("--gain-scale", type=float, default=1.0,
+                        help="multiplies the servo gains, or the velocity actuators' kv (to check their effect)")
     parser.add_argument("--max-drift-m", type=float, default=0.03, help="largest cuboid drift accepted (m)")
     args = parser.parse_args()
 
@@ -247,6 +317,14 @@ def main():
         fail(str(e), 2)
     if not held.get("held"):
         fail(f"{args.hold_state}: actor bench did not lift the cuboid (held: false); no comparison for that state")
+    arm = args.arm
+    if arm is None:
+        arm = config.get("physics", {}).get("arm", DEFAULT_ARM)
+        if arm not in ARM_MODELS:
+            fail(f"{args.config}: [physics] arm = {arm!r} is none of {', '.join(ARM_MODELS)}", 2)
+        arm_source = "the config's [physics] arm" if "arm" in config.get("physics", {}) else "the default"
+    else:
+        arm_source = "--arm"
 
     integrators = {
         "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -255,7 +333,7 @@ def main():
         "rk4": mujoco.mjtIntegrator.mjINT_RK4,
     }
     model, joint_names, tool_point, flange_to_ee = build(
-        config, os.path.dirname(os.path.abspath(args.config)), integrators[args.integrator]
+        config, os.path.dirname(os.path.abspath(args.config)), integrators[args.integrator], arm
     )
     if args.solver:
         model.opt.solver = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "cg": mujoco.mjtSolver.mjSOL_CG,
@@ -296,11 +374,25 @@ def main():
         fail("MuJoCo's arm does not put the end effector where rapier's did: not the same robot or base pose")
 
     control = config["control"]
-    inertias = set_servo_gains(
-        model, data, dofs, args.gain_scale * control["servo_stiffness_per_s2"], args.gain_scale * control["servo_damping_per_s"]
-    )
-    data.ctrl[:] = held["joint_angles_rad"]
-    log(f"servo joint inertias (kg m^2): {inertias}; gain scale {args.gain_scale}")
+    if arm == "torque_servo":
+        inertias = set_servo_gains(
+            model, data, dofs, args.gain_scale * control["servo_stiffness_per_s2"],
+            args.gain_scale * control["servo_damping_per_s"]
+        )
+        data.ctrl[:] = held["joint_angles_rad"]
+        log(f"arm model: torque_servo (from {arm_source}): position servos on the held angles, torques within the "
+            f"URDF's efforts")
+        log(f"servo joint inertias (kg m^2): {inertias}; gain scale {args.gain_scale}")
+    else:
+        inertias, gains = set_velocity_gains(model, data, dofs, args.gain_scale * VELOCITY_KV_STEPS)
+        # The commands: the held state's joint speeds, constant, as rapier's
+        # arm has them while actor bench measures.
+        data.ctrl[:] = held["joint_velocities_rad_s"]
+        log(f"arm model: velocity (from {arm_source}): velocity actuators on the held joint speeds, no force limit")
+        log(f"velocity actuator joint inertias (kg m^2): {inertias}; kv (N m s/rad): "
+            f"{[float(f'{g:.4g}') for g in gains]} (kv / I * dt = {args.gain_scale * VELOCITY_KV_STEPS:g}); "
+            f"gain scale {args.gain_scale}")
+    arm_qpos = [model.jnt_qposadr[model.joint(n).id] for n in joint_names]
 
     def tool():
         r = data.xmat[flange].reshape(3, 3)
@@ -327,13 +419,27 @@ def main():
                  f"{lowest - desk_top:+.4f} m over the desk, {distance:.3f} m from the tool point): "
                  "not the benchmark's scene, no number reported")
 
+    def tracking(when, elapsed_s):
+        """How closely the velocity arm follows its commands: joint speeds
+        against the commanded ones, and angles against the held ones moved
+        at the commanded speeds for elapsed_s."""
+        if arm != "velocity":
+            return
+        speed_err = data.qvel[dofs] - data.ctrl
+        angle_err = data.qpos[arm_qpos] - (np.array(held["joint_angles_rad"]) + data.ctrl * elapsed_s)
+        log(f"{when}: velocity arm tracking, base to wrist: joint speed errors (rad/s) "
+            f"[{', '.join(f'{e:.1e}' for e in speed_err)}], joint angle errors (rad) "
+            f"[{', '.join(f'{e:.1e}' for e in angle_err)}]")
+
     log(f"MuJoCo {mujoco.__version__}; solver {mujoco.mjtSolver(model.opt.solver).name}, iterations "
         f"{model.opt.iterations}, tolerance {model.opt.tolerance:g}, ls_iterations {model.opt.ls_iterations}, "
         f"cone {mujoco.mjtCone(model.opt.cone).name}, integrator {mujoco.mjtIntegrator(model.opt.integrator).name}; "
         f"dt {dt:.6f} s; nq {model.nq}, nv {model.nv}, ngeom {model.ngeom}, nbody {model.nbody}")
     check("held state")
-    mujoco.mj_step(model, data, nstep=max(1, round(args.warmup_s / dt)))
+    warmup_steps = max(1, round(args.warmup_s / dt))
+    mujoco.mj_step(model, data, nstep=warmup_steps)
     check(f"after {args.warmup_s} s of warm-up")
+    tracking(f"after {args.warmup_s} s of warm-up", warmup_steps * dt)
 
     # MuJoCo's cuboid slides along the collar faster than rapier's (rapier's
     # moves about 3 cm/s held still; MuJoCo's soft, default contacts let it
@@ -359,6 +465,8 @@ def main():
             windows += 1
             check_quietly(f"window {windows} of calls of {steps_per_call} step(s)")
         check(f"after the last window of calls of {steps_per_call} step(s)")
+        tracking(f"after the last window of calls of {steps_per_call} step(s)",
+                 (warmup_steps + window // steps_per_call * steps_per_call) * dt)
         return statistics.median(times) / 1e3, len(times), windows, iterations
 
     def check_quietly(when):
@@ -378,7 +486,7 @@ def main():
         f"Python's per-call cost {single_us - batch_us:.2f} us")
     # The value is the batched step: MuJoCo's own cost, without the Python
     # binding's per-call overhead, which rapier's number (a Rust call) has not.
-    print(json.dumps({"name": "mujoco_physics_step_us", "value": round(batch_us, 3), "unit": "us"}), flush=True)
+    print(json.dumps({"name": ARM_MODELS[arm], "value": round(batch_us, 3), "unit": "us"}), flush=True)
 
 
 if __name__ == "__main__":

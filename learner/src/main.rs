@@ -74,7 +74,8 @@ fn execute(command: Command) -> anyhow::Result<()> {
         } => {
             let dir = RunDir::new(&run_dir);
             let resume = resume || (resume_if_present && dir.holds_checkpoints());
-            let flags = Overrides { total_iterations: iterations, seed, target_success_rate, solver_iterations };
+            let flags =
+                Overrides { total_iterations: iterations, seed, target_success_rate, solver_iterations, arm: None };
             let (config, record) = run_config(&Config::load(&config_path)?, &config_path, &dir, resume, &flags)?;
             if source == Source::Ipc {
                 let run_id = run_id.context("--source ipc needs --run-id ID (the id its actors were given)")?;

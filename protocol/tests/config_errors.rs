@@ -118,6 +118,15 @@ fn an_unknown_observation_preset_is_named() {
 }
 
 #[test]
+fn an_unknown_arm_model_is_named_with_the_two_choices() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text().replace("arm = \"torque_servo\"", "arm = \"position\"");
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(message.contains("physics.arm") && message.contains("position"), "{message}");
+    assert!(message.contains("torque_servo") && message.contains("velocity"), "{message}");
+}
+
+#[test]
 fn a_missing_file_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("nowhere.toml");

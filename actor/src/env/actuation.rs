@@ -41,6 +41,9 @@ impl Environment {
                 return Err("rapier quarantined a body whose state went non-finite".to_owned());
             }
             self.peaks.record(&self.scene.joint_velocities(), dt);
+            if let Some(torques) = self.scene.needed_torques_nm() {
+                self.peaks.record_torques(&torques, &self.scene.motor_torque_limits_nm());
+            }
         }
         Ok(())
     }

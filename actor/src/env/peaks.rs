@@ -1,6 +1,7 @@
 //! The arm's peak joint speeds and accelerations over an episode, sampled
 //! every physics step from the simulated joints: what a real UR-10 would
-//! have to do, against its published limits (`actor eval`'s `joint_peaks`).
+//! have to do, against its published limits (`actor eval`'s `joint_peaks`);
+//! with the velocity-driven arm also the torques its motion needs.
 
 use serde::Serialize;
 
@@ -13,6 +14,13 @@ pub struct JointPeaks {
     pub speed_rad_s: [f64; NUM_JOINTS],
     /// Largest |joint acceleration| (rad/s²): the change of speed over one physics step.
     pub acceleration_rad_s2: [f64; NUM_JOINTS],
+    /// Largest |torque| the motion needed (N·m; inverse dynamics with the
+    /// contact forces): the velocity-driven arm only, `None` for the torque
+    /// servos (bounded by the effort limits, and not reported by rapier).
+    pub torque_nm: Option<[f64; NUM_JOINTS]>,
+    /// Physics steps in which some joint needed more than its URDF effort
+    /// limit (the velocity-driven arm; a UR-10 would stop there).
+    pub steps_over_effort_limit: u64,
 }
 
 impl JointPeaks {
@@ -22,6 +30,13 @@ impl JointPeaks {
             self.speed_rad_s[i] = self.speed_rad_s[i].max(other.speed_rad_s[i]);
             self.acceleration_rad_s2[i] = self.acceleration_rad_s2[i].max(other.acceleration_rad_s2[i]);
         }
+        if let Some(theirs) = other.torque_nm {
+            let ours = self.torque_nm.get_or_insert([0.0; NUM_JOINTS]);
+            for i in 0..NUM_JOINTS {
+                ours[i] = ours[i].max(theirs[i]);
+            }
+        }
+        self.steps_over_effort_limit += other.steps_over_effort_limit;
     }
 }
 
@@ -47,6 +62,17 @@ impl PeakWatch {
                 p.acceleration_rad_s2[i].max((speeds_rad_s[i] - self.last_rad_s[i]).abs() / dt_s);
         }
         self.last_rad_s = *speeds_rad_s;
+    }
+
+    /// The torques a physics step needed (N·m), against the effort limits (N·m).
+    pub fn record_torques(&mut self, torques_nm: &[f64; NUM_JOINTS], limits_nm: &[f64; NUM_JOINTS]) {
+        let peak = self.peaks.torque_nm.get_or_insert([0.0; NUM_JOINTS]);
+        for i in 0..NUM_JOINTS {
+            peak[i] = peak[i].max(torques_nm[i].abs());
+        }
+        if torques_nm.iter().zip(limits_nm).any(|(t, l)| t.abs() > *l) {
+            self.peaks.steps_over_effort_limit += 1;
+        }
     }
 
     /// The peaks so far.

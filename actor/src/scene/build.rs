@@ -4,7 +4,9 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
-use grasp_protocol::config::{Config, PhysicsConfig};
+use grasp_protocol::config::{ArmModel, Config, PhysicsConfig};
+
+use super::kinematic_arm::KinematicArm;
 
 use crate::robot::{merge_fixed_link, RobotDescription, END_EFFECTOR_LINK, FLANGE_LINK, NUM_JOINTS};
 
@@ -32,14 +34,25 @@ pub struct SceneHandles {
     pub cuboid_collider: ColliderHandle,
     /// The body of each moving link, joint order.
     pub links: [RigidBodyHandle; NUM_JOINTS],
-    /// The multibody joint of each revolute joint.
-    pub joints: [MultibodyJointHandle; NUM_JOINTS],
     /// The body that carries the end effector (the flange's: the two are one rigid body).
     pub end_effector: RigidBodyHandle,
     /// Pose of the end effector link in that body's frame.
     pub flange_to_end_effector: Isometry3<f64>,
     /// The end effector's colliders (stem and collar walls).
     pub end_effector_colliders: Vec<ColliderHandle>,
+}
+
+/// How the arm's joints are driven (`physics.arm`).
+#[derive(Clone)]
+pub enum ArmDrive {
+    /// Torque-bounded servos in rapier's multibody: the multibody joint of
+    /// each revolute joint, joint order.
+    TorqueServo {
+        /// The multibody joints.
+        joints: [MultibodyJointHandle; NUM_JOINTS],
+    },
+    /// Kinematic links that follow the commanded joint speeds exactly.
+    Velocity(KinematicArm),
 }
 
 /// The world at rest with the arm at zero joint angles; cloned at every reset.
@@ -49,6 +62,7 @@ pub struct SceneTemplate {
     pub(super) colliders: ColliderSet,
     pub(super) multibody_joints: MultibodyJointSet,
     pub(super) handles: SceneHandles,
+    pub(super) arm: ArmDrive,
     pub(super) integration_parameters: IntegrationParameters,
     pub(super) gravity: Vector,
     /// The robot base's pose in the world (f64).
@@ -127,12 +141,20 @@ impl SceneTemplate {
             urdf_robot.links.iter().map(|l| physics_urdf.links[l.urdf_link_index].name.clone()).collect();
         let joint_names: Vec<String> =
             urdf_robot.joints.iter().map(|j| physics_urdf.joints[j.urdf_joint_index].name.clone()).collect();
-        let inserted = urdf_robot.insert_using_multibody_joints(
-            &mut bodies,
-            &mut colliders,
-            &mut multibody_joints,
-            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
-        );
+        let arm_model = config.physics.arm;
+        let inserted_links = match arm_model {
+            ArmModel::TorqueServo => {
+                let inserted = urdf_robot.insert_using_multibody_joints(
+                    &mut bodies,
+                    &mut colliders,
+                    &mut multibody_joints,
+                    UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+                );
+                (inserted.links, Some(inserted.joints))
+            }
+            ArmModel::Velocity => (insert_kinematic_links(urdf_robot, &mut bodies, &mut colliders), None),
+        };
+        let (inserted_links, inserted_joints) = inserted_links;
         let missing = |what: String| SceneError::Robot { path: robot.path.clone(), message: what };
         let link_index = |name: &str| {
             link_names.iter().position(|n| n == name).ok_or_else(|| missing(format!("no link `{name}` in the physics")))
@@ -140,38 +162,50 @@ impl SceneTemplate {
         let mut links = Vec::new();
         let mut joints = Vec::new();
         for spec in &robot.joints {
-            links.push(inserted.links[link_index(&spec.child_link)?].body);
-            let j = joint_names
-                .iter()
-                .position(|n| *n == spec.name)
-                .and_then(|i| inserted.joints[i].joint)
-                .ok_or_else(|| missing(format!("joint `{}` is not a multibody joint", spec.name)))?;
-            joints.push(j);
+            links.push(inserted_links[link_index(&spec.child_link)?].body);
+            if let Some(inserted_joints) = &inserted_joints {
+                let j = joint_names
+                    .iter()
+                    .position(|n| *n == spec.name)
+                    .and_then(|i| inserted_joints[i].joint)
+                    .ok_or_else(|| missing(format!("joint `{}` is not a multibody joint", spec.name)))?;
+                joints.push(j);
+            }
         }
-        let flange = &inserted.links[link_index(FLANGE_LINK)?];
+        let links: [RigidBodyHandle; NUM_JOINTS] = links.try_into().expect("six links");
+        let flange = &inserted_links[link_index(FLANGE_LINK)?];
         // The flange's own shapes come first in the merged link; the end effector's after.
         let flange_shapes = robot.urdf.links.iter().find(|l| l.name == FLANGE_LINK).map_or(0, |l| l.collision.len());
         let handles = SceneHandles {
             desk,
             cuboid,
             cuboid_collider,
-            links: links.try_into().expect("six links"),
-            joints: joints.try_into().expect("six joints"),
+            links,
             end_effector: flange.body,
             flange_to_end_effector: robot.flange_to_end_effector,
             end_effector_colliders: flange.colliders.iter().skip(flange_shapes).map(|c| c.handle).collect(),
         };
 
-        // Servo motors, bounded by the description's torque limits; the
-        // episode sets their references (Scene::drive_joints).
-        for (spec, handle) in robot.joints.iter().zip(handles.joints) {
-            let (mb, link_id) = multibody_joints.get_mut(handle).expect("inserted above");
-            let link = mb.link_mut(link_id).expect("inserted above");
-            link.joint
-                .data
-                .set_motor_model(JointAxis::AngX, MotorModel::AccelerationBased)
-                .set_motor_max_force(JointAxis::AngX, spec.max_torque_nm as Real);
-        }
+        let arm = match arm_model {
+            ArmModel::TorqueServo => {
+                let joints: [MultibodyJointHandle; NUM_JOINTS] = joints.try_into().expect("six joints");
+                // Servo motors, bounded by the description's torque limits; the
+                // episode sets their references (Scene::drive_joints).
+                for (spec, handle) in robot.joints.iter().zip(joints) {
+                    let (mb, link_id) = multibody_joints.get_mut(handle).expect("inserted above");
+                    let link = mb.link_mut(link_id).expect("inserted above");
+                    link.joint
+                        .data
+                        .set_motor_model(JointAxis::AngX, MotorModel::AccelerationBased)
+                        .set_motor_max_force(JointAxis::AngX, spec.max_torque_nm as Real);
+                }
+                ArmDrive::TorqueServo { joints }
+            }
+            ArmModel::Velocity => ArmDrive::Velocity(
+                KinematicArm::new(robot, &physics_urdf, base_pose, links, config.dt_s())
+                    .map_err(|message| SceneError::Robot { path: robot.path.clone(), message })?,
+            ),
+        };
 
         let integration_parameters = IntegrationParameters {
             dt: config.dt_s() as Real,
@@ -191,11 +225,40 @@ impl SceneTemplate {
             colliders,
             multibody_joints,
             handles,
+            arm,
             integration_parameters,
             gravity: Vector::new(0.0, 0.0, -(scene.gravity_m_s2 as Real)),
             base_pose,
         })
     }
+}
+
+/// Inserts the robot's links as bodies without joints: the roots fixed, every
+/// other link a kinematic body (moved by [`KinematicArm`]).
+fn insert_kinematic_links(
+    urdf_robot: UrdfRobot,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+) -> Vec<rapier3d_urdf::UrdfLinkHandle> {
+    urdf_robot
+        .links
+        .into_iter()
+        .map(|mut link| {
+            if !link.body.is_fixed() {
+                link.body.set_body_type(RigidBodyType::KinematicPositionBased, false);
+            }
+            let body = bodies.insert(link.body);
+            let colliders = link
+                .colliders
+                .into_iter()
+                .map(|c| rapier3d_urdf::UrdfColliderHandle {
+                    handle: colliders.insert_with_parent(c.collider, body, bodies),
+                    visual: c.visual,
+                })
+                .collect();
+            rapier3d_urdf::UrdfLinkHandle { body, colliders }
+        })
+        .collect()
 }
 
 /// The arm's shapes touch the desk and the cuboid, never each other: the

@@ -3,7 +3,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 use rapier3d::prelude::*;
 
-use super::build::{SceneHandles, SceneTemplate};
+use super::build::{ArmDrive, SceneHandles, SceneTemplate};
 use super::contacts::{cuboid_penetration_m, ContactFlags};
 use crate::robot::NUM_JOINTS;
 
@@ -42,8 +42,10 @@ pub struct ServoGains {
 pub struct Scene {
     /// Every rapier set, the pipeline and its parameters.
     pub world: PhysicsWorld,
-    /// Handles of the desk, cuboid, links and joints.
+    /// Handles of the desk, cuboid and links.
     pub handles: SceneHandles,
+    /// How the arm is driven, and its joints (`physics.arm`).
+    pub arm: ArmDrive,
     /// The robot base's pose in the world.
     pub base_pose: Isometry3<f64>,
     /// The deepest cuboid penetration seen after any step since
@@ -63,49 +65,71 @@ impl Scene {
             multibody_joints: template.multibody_joints.clone(),
             ..PhysicsWorld::default()
         };
-        Self { world, handles: template.handles.clone(), base_pose: template.base_pose, penetration_watch_m: None }
+        Self {
+            world,
+            handles: template.handles.clone(),
+            arm: template.arm.clone(),
+            base_pose: template.base_pose,
+            penetration_watch_m: None,
+        }
     }
 
     /// The six joint angles (rad).
     pub fn joint_angles(&self) -> [f64; NUM_JOINTS] {
-        std::array::from_fn(|i| {
-            let (mb, id) = self.world.multibody_joints.get(self.handles.joints[i]).expect("joint exists");
-            f64::from(mb.link(id).expect("link exists").joint().coords()[3])
-        })
+        match &self.arm {
+            ArmDrive::TorqueServo { joints } => std::array::from_fn(|i| {
+                let (mb, id) = self.world.multibody_joints.get(joints[i]).expect("joint exists");
+                f64::from(mb.link(id).expect("link exists").joint().coords()[3])
+            }),
+            ArmDrive::Velocity(arm) => arm.joint_angles(),
+        }
     }
 
     /// The six joint speeds (rad/s).
     pub fn joint_velocities(&self) -> [f64; NUM_JOINTS] {
-        std::array::from_fn(|i| {
-            let (mb, id) = self.world.multibody_joints.get(self.handles.joints[i]).expect("joint exists");
-            f64::from(mb.joint_velocity(mb.link(id).expect("link exists"))[0])
-        })
+        match &self.arm {
+            ArmDrive::TorqueServo { joints } => std::array::from_fn(|i| {
+                let (mb, id) = self.world.multibody_joints.get(joints[i]).expect("joint exists");
+                f64::from(mb.joint_velocity(mb.link(id).expect("link exists"))[0])
+            }),
+            ArmDrive::Velocity(arm) => arm.joint_velocities(),
+        }
     }
 
     /// Moves the joints to `q_rad` at rest, updating every link's pose.
     /// Only for resets: during an episode the motors move the links.
     pub fn set_joint_angles(&mut self, q_rad: &[f64; NUM_JOINTS]) {
         let current = self.joint_angles();
-        let (mb, _) = self.world.multibody_joints.get_mut(self.handles.joints[0]).expect("joint exists");
+        let joints = match &mut self.arm {
+            ArmDrive::TorqueServo { joints } => *joints,
+            ArmDrive::Velocity(arm) => return arm.set_joint_angles(&mut self.world.bodies, q_rad),
+        };
+        let (mb, _) = self.world.multibody_joints.get_mut(joints[0]).expect("joint exists");
         let mut displacement: Vec<Real> = vec![0.0; mb.ndofs()];
         for i in 0..NUM_JOINTS {
-            let (mb, id) = self.world.multibody_joints.get(self.handles.joints[i]).expect("joint exists");
+            let (mb, id) = self.world.multibody_joints.get(joints[i]).expect("joint exists");
             let dof = mb.link(id).expect("link exists").assembly_id();
             displacement[dof] = (q_rad[i] - current[i]) as Real;
         }
-        let (mb, _) = self.world.multibody_joints.get_mut(self.handles.joints[0]).expect("joint exists");
+        let (mb, _) = self.world.multibody_joints.get_mut(joints[0]).expect("joint exists");
         mb.apply_displacements(&displacement);
         mb.generalized_velocity_mut().fill(0.0);
         mb.forward_kinematics(&self.world.bodies, true);
         mb.update_rigid_bodies(&mut self.world.bodies, true);
     }
 
-    /// Drives each joint's motor, a servo, toward the angle `q_ref_rad`
-    /// moving at `qd_rad_s`, with the gains of `servo`. The torque each motor
-    /// applies is bounded by the robot description's effort limit.
+    /// Drives the joints for the coming physics step. Torque servos: each
+    /// joint's motor, a servo, toward the angle `q_ref_rad` moving at
+    /// `qd_rad_s`, with the gains of `servo`, its torque bounded by the robot
+    /// description's effort limit. The velocity arm: every joint moves at
+    /// `qd_rad_s` exactly (`q_ref_rad` and `servo` unused).
     pub fn drive_joints(&mut self, q_ref_rad: &[f64; NUM_JOINTS], qd_rad_s: &[f64; NUM_JOINTS], servo: &ServoGains) {
+        let joints = match &mut self.arm {
+            ArmDrive::TorqueServo { joints } => *joints,
+            ArmDrive::Velocity(arm) => return arm.drive(&mut self.world.bodies, qd_rad_s),
+        };
         for i in 0..NUM_JOINTS {
-            let (mb, id) = self.world.multibody_joints.get_mut(self.handles.joints[i]).expect("joint exists");
+            let (mb, id) = self.world.multibody_joints.get_mut(joints[i]).expect("joint exists");
             let link = mb.link_mut(id).expect("link exists");
             link.joint.data.set_motor(
                 JointAxis::AngX,
@@ -117,13 +141,70 @@ impl Scene {
         }
     }
 
-    /// The largest torque each joint's motor may apply (N·m), as rapier has it.
+    /// The largest torque each joint's motor may apply (N·m): as rapier has
+    /// it for the torque servos, the URDF's effort limits for the velocity
+    /// arm (which it may pass: see [`Scene::needed_torques_nm`]).
     pub fn motor_torque_limits_nm(&self) -> [f64; NUM_JOINTS] {
-        std::array::from_fn(|i| {
-            let (mb, id) = self.world.multibody_joints.get(self.handles.joints[i]).expect("joint exists");
-            let data = &mb.link(id).expect("link exists").joint().data;
-            f64::from(data.motor(JointAxis::AngX).map_or(0.0, |m| m.max_force))
-        })
+        match &self.arm {
+            ArmDrive::TorqueServo { joints } => std::array::from_fn(|i| {
+                let (mb, id) = self.world.multibody_joints.get(joints[i]).expect("joint exists");
+                let data = &mb.link(id).expect("link exists").joint().data;
+                f64::from(data.motor(JointAxis::AngX).map_or(0.0, |m| m.max_force))
+            }),
+            ArmDrive::Velocity(arm) => arm.effort_limits_nm(),
+        }
+    }
+
+    /// The velocity arm: the joint torques the last physics step's motion
+    /// needed (N·m, inverse dynamics with gravity and the cuboid's contact
+    /// forces). `None` for the torque servos, whose torques rapier does not
+    /// report.
+    pub fn needed_torques_nm(&self) -> Option<[f64; NUM_JOINTS]> {
+        match &self.arm {
+            ArmDrive::TorqueServo { .. } => None,
+            ArmDrive::Velocity(arm) => Some(arm.torques_nm()),
+        }
+    }
+
+    /// The contact forces the cuboid puts on the arm's bodies after the last
+    /// step: (body, point, force), world frame (m, N), from the impulses
+    /// rapier keeps per contact point over the step (the normal impulse acts
+    /// along the manifold's normal on the second collider, the friction
+    /// impulse, kept in world axes for warm starts, on the first). Checked
+    /// against the cuboid at rest in the collar (`actor/tests/velocity_arm.rs`)
+    /// and its momentum balance step by step:
+    /// the vertical force of a cuboid at rest in the collar is its weight to
+    /// 0.5 %; horizontally the friction estimate is off by up to 8 % of the
+    /// weight (0.37 N at 0.5 kg), a few tenths of a N·m at the joints.
+    pub fn cuboid_forces_on_arm(&self) -> Vec<(RigidBodyHandle, Point3<f64>, Vector3<f64>)> {
+        let step_s = f64::from(self.world.integration_parameters.dt);
+        let cuboid = self.handles.cuboid_collider;
+        let mut forces = Vec::new();
+        for pair in self.world.narrow_phase.contact_pairs_with(cuboid) {
+            let arm_is_first = pair.collider1 != cuboid;
+            let other = if arm_is_first { pair.collider1 } else { pair.collider2 };
+            let Some(collider) = self.world.colliders.get(other) else { continue };
+            let Some(body) = collider.parent() else { continue };
+            if body == self.handles.cuboid || other == self.handles.desk {
+                continue;
+            }
+            let pose: nalgebra::Isometry3<f32> = (*collider.position()).into();
+            for manifold in pair.manifolds() {
+                let n = manifold.data.normal;
+                for point in &manifold.points {
+                    let d = &point.data;
+                    let t = d.warmstart_tangent_world;
+                    // The impulse on the first collider's body.
+                    let on_first = Vector3::new(t.x - n.x * d.impulse, t.y - n.y * d.impulse, t.z - n.z * d.impulse)
+                        .cast::<f64>()
+                        / step_s;
+                    let local = if arm_is_first { point.local_p1 } else { point.local_p2 };
+                    let at = pose * nalgebra::Point3::new(local.x, local.y, local.z);
+                    forces.push((body, at.cast::<f64>(), if arm_is_first { on_first } else { -on_first }));
+                }
+            }
+        }
+        forces
     }
 
     /// Gives the cuboid the edges `size_m` (x, y, z; z the long axis) and
@@ -169,6 +250,14 @@ impl Scene {
     /// One physics step.
     pub fn step(&mut self) {
         self.world.step();
+        if matches!(self.arm, ArmDrive::Velocity(_)) {
+            let forces = self.cuboid_forces_on_arm();
+            let g = self.world.gravity;
+            let gravity = Vector3::new(f64::from(g.x), f64::from(g.y), f64::from(g.z));
+            if let ArmDrive::Velocity(arm) = &mut self.arm {
+                arm.record_torques(&forces, &gravity);
+            }
+        }
         if let Some(deepest) = self.penetration_watch_m {
             self.penetration_watch_m = Some(deepest.max(self.cuboid_penetration_m()));
         }

@@ -38,7 +38,7 @@ pub use observation::{
 };
 pub use overrides::{OverrideError, Overrides};
 pub use path::PathConfig;
-pub use physics::{PhysicsConfig, MAX_PHYSICS_DT_S};
+pub use physics::{ArmModel, PhysicsConfig, MAX_PHYSICS_DT_S};
 pub use ppo::{
     InitialisationConfig, NormalisationConfig, OffPolicyCorrection, PolicyNetworkConfig, PpoConfig, RunConfig,
     StdParameterisationName, ValueNetworkConfig,

@@ -28,6 +28,10 @@ pub struct Overrides {
     /// check that outcomes do not hang on the solver's convergence).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solver_iterations: Option<u32>,
+    /// `--arm MODEL`: replaces `physics.arm` (the same episodes on the other
+    /// arm model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arm: Option<super::ArmModel>,
 }
 
 /// An override gives a value the config's rules refuse.
@@ -55,6 +59,7 @@ impl Overrides {
             seed: later.seed.or(self.seed),
             target_success_rate: later.target_success_rate.or(self.target_success_rate),
             solver_iterations: later.solver_iterations.or(self.solver_iterations),
+            arm: later.arm.or(self.arm),
         }
     }
 }
@@ -84,6 +89,10 @@ impl Config {
             config.physics.solver_iterations = n;
             check("--solver-iterations", n.to_string(), &config)?;
         }
+        if let Some(arm) = overrides.arm {
+            config.physics.arm = arm;
+            check("--arm", arm.name().to_owned(), &config)?;
+        }
         Ok(config)
     }
 }
@@ -105,10 +114,12 @@ mod tests {
                 seed: Some(3),
                 target_success_rate: Some(2.0),
                 solver_iterations: Some(8),
+                arm: Some(crate::config::ArmModel::Velocity),
             })
             .unwrap();
         assert_eq!((ok.ppo.total_iterations, ok.ppo.seed, ok.training.actor_seed), (5, 3, 3));
         assert_eq!(ok.physics.solver_iterations, 8);
+        assert_eq!(ok.physics.arm, crate::config::ArmModel::Velocity);
         let err = config.with_overrides(&Overrides { solver_iterations: Some(0), ..Overrides::default() }).unwrap_err();
         assert_eq!(err.flag, "--solver-iterations");
         assert!(err.to_string().contains("physics.solver_iterations"), "{err}");

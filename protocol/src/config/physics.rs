@@ -1,4 +1,5 @@
-//! `[physics]`: the control period and the physics steps inside it.
+//! `[physics]`: the control period, the physics steps inside it, and how the
+//! arm is driven.
 
 use serde::{Deserialize, Serialize};
 
@@ -7,6 +8,45 @@ use super::validate::{in_range, int_in_range, Validate};
 
 /// The largest physics time step allowed (s).
 pub const MAX_PHYSICS_DT_S: f64 = 1.0 / 240.0;
+
+/// How the arm's joints follow the controller's joint speeds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArmModel {
+    /// Each joint a torque-bounded servo (bounded by the URDF's effort
+    /// limits) inside rapier's reduced-coordinate multibody: the cuboid's
+    /// contacts can push the arm off its reference.
+    TorqueServo,
+    /// The arm follows the (acceleration-bounded) joint speeds exactly, as
+    /// the robot's own joint controller makes it on `speedj`: every link a
+    /// kinematic body placed by forward kinematics, so the contact cannot
+    /// push it back. The joint torques the motion would need are computed
+    /// by inverse dynamics, contact forces included, and steps past the
+    /// effort limits are counted (the robot would stop there).
+    Velocity,
+}
+
+impl ArmModel {
+    /// Every model, in the order the docs list them.
+    pub const ALL: [ArmModel; 2] = [ArmModel::TorqueServo, ArmModel::Velocity];
+
+    /// The name in the TOML (`"torque_servo"`, `"velocity"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ArmModel::TorqueServo => "torque_servo",
+            ArmModel::Velocity => "velocity",
+        }
+    }
+
+    /// The model a TOML name (or a command line's `--arm`) names; the error
+    /// lists the names there are.
+    pub fn from_name(name: &str) -> Result<Self, String> {
+        Self::ALL.into_iter().find(|m| m.name() == name).ok_or_else(|| {
+            let names: Vec<&str> = Self::ALL.iter().map(|m| m.name()).collect();
+            format!("unknown arm model `{name}`: use one of {}", names.join(", "))
+        })
+    }
+}
 
 /// Time stepping of the simulation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,6 +79,10 @@ pub struct PhysicsConfig {
     pub contact_natural_frequency_hz: f64,
     /// Damping ratio of the soft contact constraint (1 = critical; rapier's default is 10).
     pub contact_damping_ratio: f64,
+    /// How the arm's joints follow the commanded speeds: `"torque_servo"`
+    /// (servos in a multibody) or `"velocity"` (followed exactly, kinematic
+    /// links); see [`ArmModel`].
+    pub arm: ArmModel,
 }
 
 impl PhysicsConfig {
