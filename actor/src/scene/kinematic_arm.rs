@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rapier3d::prelude::*;
 use rapier3d_urdf::urdf_rs;
 
-use crate::robot::{InverseDynamics, Kinematics, PointForce, RobotDescription, NUM_JOINTS};
+use crate::robot::{ArmPose, InverseDynamics, Kinematics, PointForce, RobotDescription, NUM_JOINTS};
 
 /// The joint state the arm follows, and what it needs of the motors.
 #[derive(Clone)]
@@ -22,6 +22,11 @@ pub struct KinematicArm {
     upper_rad: [f64; NUM_JOINTS],
     max_torque_nm: [f64; NUM_JOINTS],
     q_rad: [f64; NUM_JOINTS],
+    /// Forward kinematics of `q_rad` (base frame): placed the links, and
+    /// the inverse dynamics after the step reads it.
+    pose: ArmPose,
+    /// The contact forces of the last step on the links (reused buffer).
+    external: Vec<PointForce>,
     qd_rad_s: [f64; NUM_JOINTS],
     qdd_rad_s2: [f64; NUM_JOINTS],
     torques_nm: [f64; NUM_JOINTS],
@@ -39,8 +44,12 @@ impl KinematicArm {
         links: [RigidBodyHandle; NUM_JOINTS],
         dt_s: f64,
     ) -> Result<Self, String> {
+        let kinematics = Kinematics::new(robot);
+        let pose = kinematics.forward(&[0.0; NUM_JOINTS]);
         Ok(Self {
-            kinematics: Kinematics::new(robot),
+            kinematics,
+            pose,
+            external: Vec::new(),
             dynamics: InverseDynamics::from_urdf(physics_urdf, &robot.joints)?,
             base_pose,
             links,
@@ -81,7 +90,8 @@ impl KinematicArm {
         self.qd_rad_s = [0.0; NUM_JOINTS];
         self.qdd_rad_s2 = [0.0; NUM_JOINTS];
         self.torques_nm = [0.0; NUM_JOINTS];
-        for (handle, pose) in self.links.iter().zip(self.link_poses()) {
+        let poses = self.place();
+        for (handle, pose) in self.links.iter().zip(poses) {
             let rb = &mut bodies[*handle];
             rb.set_position(pose, true);
             rb.set_next_kinematic_position(pose);
@@ -100,7 +110,8 @@ impl KinematicArm {
             self.qd_rad_s[i] = qd;
             self.q_rad[i] = q;
         }
-        for (handle, pose) in self.links.iter().zip(self.link_poses()) {
+        let poses = self.place();
+        for (handle, pose) in self.links.iter().zip(poses) {
             bodies[*handle].set_next_kinematic_position(pose);
         }
     }
@@ -113,21 +124,20 @@ impl KinematicArm {
         gravity_m_s2: &Vector3<f64>,
     ) {
         let to_base = self.base_pose.inverse();
-        let external: Vec<PointForce> = contacts
-            .iter()
-            .filter_map(|(body, point, force)| {
-                let link = self.links.iter().position(|l| l == body)?;
-                Some(PointForce { link, point_m: to_base * point, force_n: to_base.rotation * force })
-            })
-            .collect();
-        let pose = self.kinematics.forward(&self.q_rad);
+        self.external.clear();
+        self.external.extend(contacts.iter().filter_map(|(body, point, force)| {
+            let link = self.links.iter().position(|l| l == body)?;
+            Some(PointForce { link, point_m: to_base * point, force_n: to_base.rotation * force })
+        }));
         let gravity = to_base.rotation * gravity_m_s2;
-        self.torques_nm = self.dynamics.torques_nm(&pose, &self.qd_rad_s, &self.qdd_rad_s2, &gravity, &external);
+        self.torques_nm =
+            self.dynamics.torques_nm(&self.pose, &self.qd_rad_s, &self.qdd_rad_s2, &gravity, &self.external);
     }
 
-    /// Each moving link's pose in the world for the current joint angles.
-    fn link_poses(&self) -> [Pose; NUM_JOINTS] {
-        let arm = self.kinematics.forward(&self.q_rad);
-        std::array::from_fn(|i| (self.base_pose * arm.links[i]).cast::<f32>().into())
+    /// Forward kinematics of the current joint angles, kept in `pose`: each
+    /// moving link's pose in the world.
+    fn place(&mut self) -> [Pose; NUM_JOINTS] {
+        self.pose = self.kinematics.forward(&self.q_rad);
+        std::array::from_fn(|i| (self.base_pose * self.pose.links[i]).cast::<f32>().into())
     }
 }
