@@ -241,20 +241,27 @@ def build(config, config_dir, integrator, arm):
     return model, [name for name, _ in joints], tool_point, flange_to_ee
 
 
+def joint_inertias(model, data, dofs):
+    """Each joint's diagonal entry of the joint-space inertia matrix in the
+    current pose (kg m^2): the effective inertia both actuator kinds scale
+    their gains by."""
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    return [float(full[d, d]) for d in dofs]
+
+
 def set_servo_gains(model, data, dofs, stiffness_per_s2, damping_per_s):
     """MuJoCo position servos that act roughly as rapier's acceleration-based
     motors: force = I_eff (stiffness (q_ref - q) - damping q̇), with I_eff
     each joint's diagonal of the joint-space inertia in the held pose. The
     gains do not change the step's cost much (it is dominated by the arm's
     dynamics and the contacts; checked with --gain-scale 0.1)."""
-    full = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, full)
-    for i, dof in enumerate(dofs):
-        inertia = full[dof, dof]
+    inertias = joint_inertias(model, data, dofs)
+    for i, inertia in enumerate(inertias):
         kp, kv = stiffness_per_s2 * inertia, damping_per_s * inertia
         model.actuator_gainprm[i, 0] = kp
         model.actuator_biasprm[i, :3] = [0.0, -kp, -kv]
-    return [round(float(full[d, d]), 4) for d in dofs]
+    return [round(inertia, 4) for inertia in inertias]
 
 
 def set_velocity_gains(model, data, dofs, kv_steps):
@@ -262,15 +269,14 @@ def set_velocity_gains(model, data, dofs, kv_steps):
     force = kv (ctrl - q̇), ctrl the commanded joint speed), with
     kv = kv_steps * I_eff / dt, I_eff as in set_servo_gains. Returns the
     inertias and the gains."""
-    full = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, full)
+    inertias = joint_inertias(model, data, dofs)
     gains = []
-    for i, dof in enumerate(dofs):
-        kv = kv_steps * full[dof, dof] / model.opt.timestep
+    for i, inertia in enumerate(inertias):
+        kv = kv_steps * inertia / model.opt.timestep
         model.actuator_gainprm[i, 0] = kv
         model.actuator_biasprm[i, :3] = [0.0, 0.0, -kv]
         gains.append(float(kv))
-    return [round(float(full[d, d]), 4) for d in dofs], gains
+    return [round(inertia, 4) for inertia in inertias], gains
 
 
 def quat_to_mat(q):
