@@ -25,6 +25,28 @@ pub(crate) struct Cli {
     pub(crate) command: Command,
 }
 
+/// What `actor run` and `actor replay` need to join a run.
+#[derive(clap::Args)]
+pub(crate) struct JoinArgs {
+    /// The config file; the learner's and every actor's must be the same.
+    #[arg(long)]
+    pub(crate) config: PathBuf,
+    /// The run's id (letters, digits, `-`): the learner's `--run-id`.
+    #[arg(long)]
+    pub(crate) run_id: String,
+    /// This actor's id, `0..transport.max_actors`, unique in the run.
+    #[arg(long)]
+    pub(crate) actor_id: u32,
+    /// The host name the actor's batches carry, which the learner's logs
+    /// and `batches.jsonl` show (default: this machine's host name).
+    #[arg(long)]
+    pub(crate) host: Option<String>,
+    /// `KEY=VALUE` (repeatable): replaces the config's value at the dotted
+    /// KEY by the TOML VALUE; give the learner the same settings.
+    #[arg(long, value_name = "KEY=VALUE")]
+    pub(crate) set: Vec<String>,
+}
+
 #[derive(Subcommand)]
 pub(crate) enum Command {
     /// Runs evaluation episodes and prints a JSON summary on standard output.
@@ -113,15 +135,9 @@ pub(crate) enum Command {
     /// SIGINT/SIGTERM (0), or when no learner was connected for
     /// `training.learner_gone_timeout_s` (3). Prints a JSON report on standard output.
     Run {
-        /// The config file; the learner's and every actor's must be the same.
-        #[arg(long)]
-        config: PathBuf,
-        /// The run's id (letters, digits, `-`): the learner's `--run-id`.
-        #[arg(long)]
-        run_id: String,
-        /// This actor's id, `0..transport.max_actors`, unique in the run.
-        #[arg(long)]
-        actor_id: u32,
+        /// The run and this actor's place in it.
+        #[command(flatten)]
+        join: JoinArgs,
         /// Seed of the sampling noise and the training episodes (default: `training.actor_seed`).
         #[arg(long)]
         seed: Option<u64>,
@@ -129,10 +145,26 @@ pub(crate) enum Command {
         /// so that the run records it).
         #[arg(long)]
         solver_iterations: Option<u32>,
-        /// The host name the actor's batches carry, which the learner's logs
-        /// and `batches.jsonl` show (default: this machine's host name).
-        #[arg(long)]
-        host: Option<String>,
+        /// Also appends every fragment to this recording file (created or
+        /// truncated), for `actor replay`.
+        #[arg(long, value_name = "FILE")]
+        record: Option<PathBuf>,
+    },
+    /// Joins a training run as one actor whose transitions come from a
+    /// recording (`actor run --record FILE`) instead of physics: the whole
+    /// protocol, batches marked replayed, evaluations answered from the
+    /// recorded outcomes, no animation. A load test of the learner; exits
+    /// as `actor run` does (2: a recording that cannot be read or does not fit the config).
+    Replay {
+        /// The run and this actor's place in it.
+        #[command(flatten)]
+        join: JoinArgs,
+        /// The recording to replay, in a loop.
+        #[arg(long, value_name = "FILE")]
+        recording: PathBuf,
+        /// Control steps per second to deliver (0: as fast as it can).
+        #[arg(long, default_value_t = 0.0)]
+        steps_per_s: f64,
     },
     /// The ceiling (`grasp_actor::ceiling`): for each draw of the final
     /// evaluation (`training.final_eval_episodes` episodes of its held-out

@@ -9,7 +9,9 @@
 //! - [`eval`] and [`trace`]: evaluation runs and per-step traces;
 //! - [`sweep`]: success and the way of picking against friction (`actor sweep`);
 //! - [`render`]: episodes as an animated GIF of the side view;
-//! - [`run`](mod@run): `actor run`, an actor of a distributed training run.
+//! - [`run`](mod@run): `actor run`, an actor of a distributed training run;
+//! - [`recording`] and [`replay`](mod@replay): `actor run --record` and
+//!   `actor replay`, the same protocol with recorded transitions (load tests).
 #![warn(missing_docs)]
 
 pub mod bench;
@@ -19,7 +21,9 @@ pub mod env;
 pub mod eval;
 pub mod policy;
 pub mod process_log;
+pub mod recording;
 pub mod render;
+pub mod replay;
 pub mod robot;
 pub mod run;
 pub mod scene;

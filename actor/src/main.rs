@@ -37,8 +37,9 @@ use grasp_actor::ceiling::{search, slices, CeilingError, NamedPolicy};
 use grasp_actor::env::{EnvError, Environment};
 use grasp_actor::eval::{evaluate_observed, EpisodeObserver, PeakGatherer};
 use grasp_actor::policy::{LearnedPolicy, Policy, RandomPolicy, ScriptedPolicy, ZeroPolicy};
+use grasp_actor::recording::RecordingError;
 use grasp_actor::render::Recorder;
-use grasp_actor::run::{ActorRunError, ActorSettings, RunEnd};
+use grasp_actor::run::{ActorReport, ActorRunError, ActorSettings, RunEnd};
 use grasp_actor::trace::TraceWriter;
 use grasp_protocol::config::{Config, Overrides};
 use grasp_protocol::evaluation::EvaluationRequest;
@@ -49,7 +50,7 @@ use grasp_protocol::sweep::Knob;
 use grasp_protocol::transport::{ConnectError, HostName, RunId};
 
 mod cli;
-use cli::{Cli, Command};
+use cli::{Cli, Command, JoinArgs};
 
 /// Bad input: reported with exit status 2.
 #[derive(Debug, thiserror::Error)]
@@ -206,23 +207,20 @@ fn run(command: Command) -> anyhow::Result<()> {
             println!("{json}");
             Ok(())
         }
-        Command::Run { config, run_id, actor_id, seed, solver_iterations, host } => {
-            let config = load_config(&config)?
-                .with_overrides(&Overrides { solver_iterations, ..Overrides::default() })
-                .map_err(|e| BadInput(e.to_string()))?;
-            let run = RunId::new(&run_id).map_err(|e| BadInput(e.to_string()))?;
-            let host = host.map(|h| HostName::new(&h).map_err(|e| BadInput(format!("--host: {e}")))).transpose()?;
-            let settings = ActorSettings { run, actor_id, seed: seed.unwrap_or(config.training.actor_seed), host };
-            let report = grasp_actor::run::run(&config, &settings).map_err(|e| match e {
-                ActorRunError::Connect(ConnectError::ActorId { .. })
-                | ActorRunError::Environment(EnvError::Range(_)) => anyhow::Error::from(BadInput(e.to_string())),
-                e => anyhow::Error::from(e),
-            })?;
-            println!("{}", serde_json::to_string(&report)?);
-            if report.end == RunEnd::LearnerGone {
-                return Err(LearnerGone(config.training.learner_gone_timeout_s).into());
+        Command::Run { join, seed, solver_iterations, record } => {
+            let (config, settings) = join_run(join, seed, Overrides { solver_iterations, ..Overrides::default() })?;
+            let report = grasp_actor::run::run(&config, &settings, record.as_deref()).map_err(run_error)?;
+            finish_run(&config, &report)
+        }
+        Command::Replay { join, recording, steps_per_s } => {
+            if !(steps_per_s.is_finite() && steps_per_s >= 0.0) {
+                return Err(
+                    BadInput(format!("--steps-per-s {steps_per_s}: must be 0 (as fast as it can) or more")).into()
+                );
             }
-            Ok(())
+            let (config, settings) = join_run(join, None, Overrides::default())?;
+            let report = grasp_actor::replay::replay(&config, &settings, &recording, steps_per_s).map_err(run_error)?;
+            finish_run(&config, &report)
         }
         Command::Ceiling { config: config_path, try_policies, judge, episodes, tries, threads, out, json } => {
             let mut config = load_config(&config_path)?;
@@ -395,4 +393,41 @@ fn run(command: Command) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// The config (with `overrides` and `--set`) and the settings of the actor
+/// `join` names (`actor run`, `actor replay`).
+fn join_run(join: JoinArgs, seed: Option<u64>, overrides: Overrides) -> anyhow::Result<(Config, ActorSettings)> {
+    let JoinArgs { config, run_id, actor_id, host, set } = join;
+    let config =
+        load_config(&config)?.with_overrides(&Overrides { set, ..overrides }).map_err(|e| BadInput(e.to_string()))?;
+    let run = RunId::new(&run_id).map_err(|e| BadInput(e.to_string()))?;
+    let host = host.map(|h| HostName::new(&h).map_err(|e| BadInput(format!("--host: {e}")))).transpose()?;
+    let seed = seed.unwrap_or(config.training.actor_seed);
+    Ok((config, ActorSettings { run, actor_id, seed, host, replayed: false }))
+}
+
+/// An actor's failure: bad input (exit 2) where a restart cannot mend it.
+fn run_error(e: ActorRunError) -> anyhow::Error {
+    match e {
+        ActorRunError::Connect(ConnectError::ActorId { .. })
+        | ActorRunError::Environment(EnvError::Range(_))
+        | ActorRunError::Recording(
+            RecordingError::NotARecording { .. }
+            | RecordingError::Corrupt { .. }
+            | RecordingError::Preset { .. }
+            | RecordingError::StepDim { .. }
+            | RecordingError::NoEpisode { .. },
+        ) => anyhow::Error::from(BadInput(e.to_string())),
+        e => anyhow::Error::from(e),
+    }
+}
+
+/// Prints the actor's report; no learner is exit 3.
+fn finish_run(config: &Config, report: &ActorReport) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string(report)?);
+    if report.end == RunEnd::LearnerGone {
+        return Err(LearnerGone(config.training.learner_gone_timeout_s).into());
+    }
+    Ok(())
 }

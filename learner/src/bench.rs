@@ -16,6 +16,13 @@
 //!   at N = 1,024, 4,096 and 16,384 samples and T = 1 and 2 libtorch
 //!   threads ([`SCALING`]).
 //!
+//! - `learner bench --update-bound` (`deploy/bench.sh` group `replay`):
+//!   `learner_update_bound_samples_per_s`, the config's samples per
+//!   iteration / the median time of its update alone (normalisation,
+//!   values, GAE or V-trace, the PPO epochs): what a learner fed by a
+//!   perfect transport would consume, the bound `replay_samples_per_s_<N>_actors`
+//!   is measured against ([`update_bound`]).
+//!
 //! Samples come from the in-process point source (not timed). Threads:
 //! `ppo.torch_threads`, except in the scaling lines.
 
@@ -166,6 +173,17 @@ pub fn scaling(config: &Config, length: BenchLength) -> Result<Vec<BenchLine>, I
         lines.push(BenchLine { name, value: t.wall_s * 1e3, unit: "ms" });
     }
     Ok(lines)
+}
+
+/// Timed iterations of the update-bound line.
+pub const UPDATE_BOUND_ITERATIONS: usize = 5;
+
+/// `learner_update_bound_samples_per_s` of `config` as it is.
+pub fn update_bound(config: &Config, length: BenchLength) -> Result<BenchLine, IterationError> {
+    let t = median_update_s(config, length.warmup(), length.timed(UPDATE_BOUND_ITERATIONS))?;
+    let samples = config.ppo.samples_per_iteration as f64;
+    tracing::info!(samples, wall_ms = t.wall_s * 1e3, thread_cpu_ms = t.thread_cpu_s * 1e3, "update bound");
+    Ok(BenchLine { name: "learner_update_bound_samples_per_s", value: samples / t.wall_s, unit: "samples/s" })
 }
 
 /// Both lines.

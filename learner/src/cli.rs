@@ -94,6 +94,12 @@ pub(crate) enum Command {
         /// actors step the physics: give them the same `--solver-iterations`).
         #[arg(long)]
         solver_iterations: Option<u32>,
+        /// `KEY=VALUE` (repeatable): replaces the config's value at the dotted
+        /// KEY by the TOML VALUE (`transport.max_actors=128`,
+        /// `ppo.off_policy_correction='"vtrace"'`), recorded with the run;
+        /// the actors need the same settings.
+        #[arg(long, value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Progress lines on standard output: `text` for people, `json` for programs.
         #[arg(long, value_enum, default_value_t = Progress::Text)]
         progress: Progress,
@@ -222,8 +228,15 @@ pub(crate) enum Command {
         config: PathBuf,
         /// Prints the update-scaling lines instead
         /// (`ppo_update_ms_<N>_samples_<T>_threads`, grasp_learner::bench::SCALING).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "update_bound")]
         scaling: bool,
+        /// Prints `learner_update_bound_samples_per_s` instead: the
+        /// config's update alone, the bound of a perfect transport.
+        #[arg(long)]
+        update_bound: bool,
+        /// `KEY=VALUE` (repeatable), as `learner train --set`.
+        #[arg(long, value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// One warm-up and one timed iteration per line: that every line
         /// runs (the test command), not a number to quote.
         #[arg(long)]
@@ -246,5 +259,8 @@ pub(crate) enum ConfigCommand {
         /// A run directory: apply the overrides recorded in its run.json.
         #[arg(long)]
         run_dir: Option<PathBuf>,
+        /// `KEY=VALUE` (repeatable), as `learner train --set`: applied after those.
+        #[arg(long, value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
 }

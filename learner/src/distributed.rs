@@ -199,7 +199,7 @@ pub fn train_distributed(
     }
     let summary = Summary {
         config: record.config.clone(),
-        overrides: record.overrides,
+        overrides: record.overrides.clone(),
         actors: source.actors_seen().len(),
         iterations,
         env_steps,
@@ -209,7 +209,8 @@ pub fn train_distributed(
         seeds,
         final_eval,
         stopping_eval,
-        transport: source.stats().clone(),
+        transport: source.stats(),
+        learner_peak_rss_kb: crate::records::peak_rss_kb(),
     };
     let path = dir.summary();
     let text = serde_json::to_string_pretty(&summary).expect("a summary serialises");

@@ -69,13 +69,20 @@ fn execute(command: Command) -> anyhow::Result<()> {
             seed,
             target_success_rate,
             solver_iterations,
+            set,
             progress,
             demo_envs,
         } => {
             let dir = RunDir::new(&run_dir);
             let resume = resume || (resume_if_present && dir.holds_checkpoints());
-            let flags =
-                Overrides { total_iterations: iterations, seed, target_success_rate, solver_iterations, arm: None };
+            let flags = Overrides {
+                total_iterations: iterations,
+                seed,
+                target_success_rate,
+                solver_iterations,
+                arm: None,
+                set,
+            };
             let (config, record) = run_config(&Config::load(&config_path)?, &config_path, &dir, resume, &flags)?;
             if source == Source::Ipc {
                 let run_id = run_id.context("--source ipc needs --run-id ID (the id its actors were given)")?;
@@ -167,7 +174,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Config { command: ConfigCommand::Get { key, config: config_path, run_dir } } => {
+        Command::Config { command: ConfigCommand::Get { key, config: config_path, run_dir, set } } => {
             let file = Config::load(&config_path)?;
             let config = match run_dir {
                 Some(run_dir) => {
@@ -175,6 +182,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 }
                 None => file,
             };
+            let config = config.with_overrides(&Overrides { set, ..Overrides::default() })?;
             let value = config.get(&key).with_context(|| {
                 format!("{}: no key `{key}` (keys are dotted: `section.key`)", config_path.display())
             })?;
@@ -209,10 +217,16 @@ fn execute(command: Command) -> anyhow::Result<()> {
             grasp_learner::plots::sweep::draw(&points, &output)?;
             Ok(())
         }
-        Command::Bench { config, scaling, short } => {
-            let config = Config::load(&config)?;
+        Command::Bench { config, scaling, update_bound, set, short } => {
+            let config = Config::load(&config)?.with_overrides(&Overrides { set, ..Overrides::default() })?;
             let length = if short { bench::BenchLength::Short } else { bench::BenchLength::Full };
-            let lines = if scaling { bench::scaling(&config, length)? } else { bench::run(&config, length)? };
+            let lines = if scaling {
+                bench::scaling(&config, length)?
+            } else if update_bound {
+                vec![bench::update_bound(&config, length)?]
+            } else {
+                bench::run(&config, length)?
+            };
             for line in lines {
                 println!("{}", serde_json::to_string(&line)?);
             }

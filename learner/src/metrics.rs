@@ -112,6 +112,11 @@ pub struct Timing {
     pub collect_s: f64,
     /// Normalisation, values, GAE and the PPO update (s).
     pub update_s: f64,
+    /// Publishing the new weights to every actor after the update (s: the
+    /// snapshot and the broadcast). Absent in records written before it was
+    /// kept: read as 0.
+    #[serde(default)]
+    pub publish_s: f64,
     /// The whole iteration (s).
     pub iteration_s: f64,
     /// Samples / iteration time.
@@ -282,6 +287,7 @@ mod tests {
             sequence: 0,
             policy_version,
             transitions,
+            replayed: false,
         }
     }
 

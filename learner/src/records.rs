@@ -81,6 +81,18 @@ pub struct Summary {
     /// What the transport counted: batches used and dropped, retries, shares
     /// of dead actors handed on (this process's run only, not before a resume).
     pub transport: IpcStats,
+    /// The learner process's peak resident memory (kB, `VmHWM` of
+    /// /proc/self/status) when the run ended; absent where unknown and in
+    /// summaries written before it was kept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learner_peak_rss_kb: Option<u64>,
+}
+
+/// This process's peak resident memory (kB), from /proc/self/status; `None` off Linux.
+pub fn peak_rss_kb() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }
 
 /// One evaluation during training (`DIR/evaluations.jsonl`).
@@ -105,8 +117,20 @@ pub struct EvaluationRecord {
 pub struct IpcStats {
     /// Batches used for training.
     pub batches_used: u64,
+    /// Of those, batches an `actor replay` sent (taken from a recording,
+    /// no physics: a load test). Absent in summaries written before replays existed: read as 0.
+    #[serde(default)]
+    pub batches_replayed: u64,
     /// Batches dropped for being older than `training.max_policy_lag` versions.
     pub batches_stale: u64,
+    /// Batches the learner's port refused on arrival (any cause:
+    /// fingerprint, size, values, age; `grasp_protocol::transport` counts them by cause).
+    #[serde(default)]
+    pub batches_rejected: u64,
+    /// Batches missing from an actor port's sequence numbers: lost on the
+    /// way (a publish that timed out on a full queue).
+    #[serde(default)]
+    pub batches_lost: u64,
     /// Collect requests sent again after `training.collect_retry_s` without a batch.
     pub collect_retries: u64,
     /// Evaluation requests sent again to every actor.

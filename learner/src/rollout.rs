@@ -120,6 +120,11 @@ pub struct BatchId {
     pub policy_version: u64,
     /// Transitions in it (a whole fragment: `transport.transitions_per_batch`).
     pub transitions: u64,
+    /// True if an `actor replay` sent it (`BatchHeader::replayed`: taken
+    /// from a recording, no physics). Absent (false) in records written
+    /// before replays existed; left out of the line when false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub replayed: bool,
 }
 
 /// A source failed to deliver.

@@ -189,7 +189,9 @@ impl Learner {
         let update_start = Instant::now();
         let (charts_partial, losses) = self.train_on(&batch, &mut || source.keep_alive())?;
         let update_s = update_start.elapsed().as_secs_f64();
+        let publish_start = Instant::now();
         source.publish_policy(&self.snapshot())?;
+        let publish_s = publish_start.elapsed().as_secs_f64();
         let iteration_s = start.elapsed().as_secs_f64();
         let samples = batch.len() as u64;
         // Means of the episodes' sums, where there were any.
@@ -208,7 +210,13 @@ impl Learner {
                 ..charts_partial
             },
             losses,
-            time: Timing { collect_s, update_s, iteration_s, samples_per_s: samples as f64 / iteration_s.max(1e-12) },
+            time: Timing {
+                collect_s,
+                update_s,
+                publish_s,
+                iteration_s,
+                samples_per_s: samples as f64 / iteration_s.max(1e-12),
+            },
         })
     }
 

@@ -39,6 +39,8 @@ pub struct RunCheck {
     pub collect_s: f64,
     /// The learner's time in PPO updates (s, summed over iterations).
     pub update_s: f64,
+    /// The learner's time publishing weights after the updates (s, summed).
+    pub publish_s: f64,
     /// The iterations' whole time (s, summed: collect, update and publish; the
     /// periodic evaluations are not in it).
     pub iteration_s: f64,
@@ -48,6 +50,13 @@ pub struct RunCheck {
     pub actor_ports: u64,
     /// Distinct actor ids whose batches were used.
     pub actor_ids: u64,
+    /// Of the batches used, those an `actor replay` sent (from a recording).
+    pub replayed_batches: u64,
+    /// Median latency of the batches used, from the actor's send to the
+    /// learner's receipt (ms; `batches.jsonl`), null with none recorded.
+    pub batch_latency_ms_p50: Option<f64>,
+    /// Their 99th percentile (nearest rank, ms).
+    pub batch_latency_ms_p99: Option<f64>,
     /// Evaluations recorded.
     pub evaluations: u64,
     /// Complete checkpoints on disk.
@@ -70,6 +79,13 @@ pub struct RunCheck {
     pub shares_reassigned: Option<u64>,
     /// Collect requests sent again (`summary.json`), if it ended.
     pub collect_retries: Option<u64>,
+    /// Batches the learner's port refused on arrival, all causes
+    /// (`summary.json`), if it ended.
+    pub batches_rejected: Option<u64>,
+    /// Batches missing from the actors' sequence numbers (`summary.json`), if it ended.
+    pub batches_lost: Option<u64>,
+    /// The learner's peak resident memory (kB, `summary.json`), if known.
+    pub learner_peak_rss_kb: Option<u64>,
 }
 
 /// The run directory is inconsistent, or cannot be read.
@@ -115,7 +131,7 @@ pub fn verify_run(run_dir: &Path, config: &Config) -> Result<RunCheck, VerifyErr
         return Err(inconsistent(&dir.metrics(), "no iteration recorded".into()));
     }
     check_metrics(&dir.metrics(), &history)?;
-    let (batches, actor_ports, actor_ids) = check_batches(&dir.batches(), &history, config)?;
+    let tally = check_batches(&dir.batches(), &history, config)?;
     let n = history.len() as u64;
     let evaluations = check_evaluations(&dir.evaluations(), n)?;
     let summary = read_summary(&dir.summary())?;
@@ -148,10 +164,14 @@ pub fn verify_run(run_dir: &Path, config: &Config) -> Result<RunCheck, VerifyErr
         env_steps: history.last().map_or(0, |m| m.env_steps),
         collect_s: time_total(|m| m.time.collect_s),
         update_s: time_total(|m| m.time.update_s),
+        publish_s: time_total(|m| m.time.publish_s),
         iteration_s: time_total(|m| m.time.iteration_s),
-        batches,
-        actor_ports,
-        actor_ids,
+        batches: tally.batches,
+        actor_ports: tally.ports,
+        actor_ids: tally.actor_ids,
+        replayed_batches: tally.replayed,
+        batch_latency_ms_p50: percentile(&tally.latencies_ms, 0.50),
+        batch_latency_ms_p99: percentile(&tally.latencies_ms, 0.99),
         evaluations,
         checkpoints: all.len() as u64,
         newest_checkpoint,
@@ -163,6 +183,9 @@ pub fn verify_run(run_dir: &Path, config: &Config) -> Result<RunCheck, VerifyErr
         batches_stale: summary.as_ref().map(|s| s.transport.batches_stale),
         shares_reassigned: summary.as_ref().map(|s| s.transport.shares_reassigned),
         collect_retries: summary.as_ref().map(|s| s.transport.collect_retries),
+        batches_rejected: summary.as_ref().map(|s| s.transport.batches_rejected),
+        batches_lost: summary.as_ref().map(|s| s.transport.batches_lost),
+        learner_peak_rss_kb: summary.as_ref().and_then(|s| s.learner_peak_rss_kb),
     })
 }
 
@@ -203,8 +226,28 @@ fn check_metrics(path: &Path, history: &[IterationMetrics]) -> Result<(), Verify
     Ok(())
 }
 
-/// (batches, distinct ports, distinct actor ids).
-fn check_batches(path: &Path, history: &[IterationMetrics], config: &Config) -> Result<(u64, u64, u64), VerifyError> {
+/// What `batches.jsonl` holds, once it checked out.
+struct BatchTally {
+    /// Batches used.
+    batches: u64,
+    /// Distinct sending ports.
+    ports: u64,
+    /// Distinct actor ids.
+    actor_ids: u64,
+    /// Batches from `actor replay`.
+    replayed: u64,
+    /// Every batch's latency (ms), sorted.
+    latencies_ms: Vec<f64>,
+}
+
+/// The `q` quantile of the sorted `values` (nearest rank), rounded to µs; `None` if empty.
+fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
+    let last = sorted.len().checked_sub(1)?;
+    let rank = ((q * sorted.len() as f64).ceil() as usize).saturating_sub(1).min(last);
+    Some((sorted[rank] * 1e3).round() / 1e3)
+}
+
+fn check_batches(path: &Path, history: &[IterationMetrics], config: &Config) -> Result<BatchTally, VerifyError> {
     let records: Vec<BatchesRecord> = metrics::read_lines(path)?;
     if records.len() != history.len() {
         return Err(inconsistent(
@@ -217,6 +260,7 @@ fn check_batches(path: &Path, history: &[IterationMetrics], config: &Config) -> 
     let mut used: HashMap<(&str, u64), u64> = HashMap::new();
     let mut ids = std::collections::BTreeSet::new();
     let mut total = 0u64;
+    let (mut replayed, mut latencies_ms) = (0u64, Vec::new());
     for (r, m) in records.iter().zip(history) {
         if r.iteration != m.iteration {
             return Err(inconsistent(path, format!("iteration {} where {} was due", r.iteration, m.iteration)));
@@ -243,6 +287,8 @@ fn check_batches(path: &Path, history: &[IterationMetrics], config: &Config) -> 
             }
             ids.insert(b.actor_id);
             samples += b.transitions;
+            replayed += u64::from(b.replayed);
+            latencies_ms.push(b.latency_ms);
         }
         if samples != m.samples {
             return Err(inconsistent(
@@ -256,7 +302,8 @@ fn check_batches(path: &Path, history: &[IterationMetrics], config: &Config) -> 
         total += r.batches.len() as u64;
     }
     let ports = used.keys().map(|(p, _)| *p).collect::<std::collections::BTreeSet<_>>().len() as u64;
-    Ok((total, ports, ids.len() as u64))
+    latencies_ms.sort_by(f64::total_cmp);
+    Ok(BatchTally { batches: total, ports, actor_ids: ids.len() as u64, replayed, latencies_ms })
 }
 
 fn check_evaluations(path: &Path, n: u64) -> Result<u64, VerifyError> {

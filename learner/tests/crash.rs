@@ -49,6 +49,7 @@ impl RolloutSource for FailingSource {
                 sequence: self.collects * 100 + i as u64,
                 policy_version: f.policy_versions[0],
                 transitions: f.log_probs.len() as u64,
+                replayed: false,
             })
             .collect();
         Ok(batch)

@@ -91,7 +91,8 @@ impl EndCounts {
 }
 
 /// How one episode ended, for [`EvaluationTotals::record`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum EpisodeOutcome {
     /// Horizontal and stable on the end effector.
     Success,

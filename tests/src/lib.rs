@@ -421,10 +421,25 @@ impl LoggedProcess {
 
     /// Polls `done` on this process's stdout until it holds (watchdog:
     /// panics after `limit`, or when the process ends first).
-    pub fn wait_for_stdout(&mut self, limit: Duration, what: &str, mut done: impl FnMut(&str) -> bool) {
+    pub fn wait_for_stdout(&mut self, limit: Duration, what: &str, done: impl FnMut(&str) -> bool) {
+        self.wait_for(limit, what, Self::stdout, done)
+    }
+
+    /// As [`wait_for_stdout`](Self::wait_for_stdout), on its stderr (its log).
+    pub fn wait_for_stderr(&mut self, limit: Duration, what: &str, done: impl FnMut(&str) -> bool) {
+        self.wait_for(limit, what, Self::stderr, done)
+    }
+
+    fn wait_for(
+        &mut self,
+        limit: Duration,
+        what: &str,
+        output: fn(&Self) -> String,
+        mut done: impl FnMut(&str) -> bool,
+    ) {
         let start = Instant::now();
         loop {
-            if done(&self.stdout()) {
+            if done(&output(self)) {
                 return;
             }
             assert!(self.alive(), "{} ended before {what}\nstderr:\n{}", self.name, self.stderr());

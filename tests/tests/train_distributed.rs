@@ -122,6 +122,7 @@ fn two_actors_train_to_the_end_raise_the_return_and_advance_the_policy_version()
             "env_steps",
             "final_eval",
             "iterations",
+            "learner_peak_rss_kb",
             "overrides",
             "seeds",
             "stop_reason",
@@ -133,6 +134,7 @@ fn two_actors_train_to_the_end_raise_the_return_and_advance_the_policy_version()
     );
     assert_eq!((s["actors"].as_u64(), s["iterations"].as_u64()), (Some(2), Some(24)));
     assert_eq!(s["stop_reason"], "max_iterations");
+    assert!(s["learner_peak_rss_kb"].as_u64().is_some_and(|kb| kb > 1000), "the learner's peak RSS: {s}");
     assert_eq!(s["final_eval"]["episodes"], 6);
     assert!(s["env_steps"].as_u64().unwrap() >= 24 * 512);
     // Both actors worked and were stopped by the learner.

@@ -40,6 +40,7 @@ impl IpcSource {
                 lags.push(lag);
                 steps += fragment.len();
                 self.stats.batches_used += 1;
+                self.stats.batches_replayed += u64::from(id.replayed);
                 self.actors_seen.insert(id.actor_id);
                 self.last_batch_actors.insert(id.actor_id);
                 out.fragments.push(fragment);

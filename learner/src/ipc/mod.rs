@@ -134,9 +134,10 @@ impl IpcSource {
         &self.last_batch_actors
     }
 
-    /// The counters.
-    pub fn stats(&self) -> &IpcStats {
-        &self.stats
+    /// The counters, with the port's refused and lost batches.
+    pub fn stats(&self) -> IpcStats {
+        let port = self.port.stats();
+        IpcStats { batches_rejected: port.rejected.total(), batches_lost: port.lost, ..self.stats.clone() }
     }
 
     /// Tells every actor (also later ones) to stop.
@@ -205,6 +206,7 @@ impl IpcSource {
                 sequence: h.sequence,
                 policy_version: h.policy_version,
                 transitions: u64::from(h.transitions),
+                replayed: h.replayed != 0,
             };
             let (fragment, episodes) = convert::fragment_of(h, batch.transitions(), dim);
             drop(batch);

@@ -42,7 +42,8 @@ impl IpcSource {
 
     /// Asks for the batches still missing for `version`. Synchronous: the
     /// `missing_steps` in batches, spread over the actors alive now (round
-    /// robin from `version`, so one actor is not always first), or the same
+    /// robin from `version`, so one actor is not always first; one message
+    /// to every actor when their shares are equal), or the same
     /// share to every actor when some live actor has not delivered yet (it
     /// may not see a message addressed to another) or `broadcast` is set;
     /// with a lag > 0: every actor, without end.
@@ -75,6 +76,12 @@ impl IpcSource {
             self.joins_seen = self.port.joins();
             if broadcast || live.is_empty() || newcomer || joined || !lapsed.is_empty() {
                 let each = batches.div_ceil(live.len().max(1) as u64);
+                self.port.send_collect(every, version, each).map_err(|e| send_error(self, e))?;
+                self.owed = live.iter().map(|&a| (a, each)).collect();
+            } else if batches.is_multiple_of(live.len() as u64) {
+                // Every live actor owes the same: one message to all of
+                // them, not one each (a burst of N in every actor's queue).
+                let each = batches / live.len() as u64;
                 self.port.send_collect(every, version, each).map_err(|e| send_error(self, e))?;
                 self.owed = live.iter().map(|&a| (a, each)).collect();
             } else {

@@ -309,9 +309,10 @@ mod tests {
         }
         assert!(!tags.contains(&"charts/success_rate"), "a null writes no point");
         // The header's 4, charts' 5 non-null (episodes, step size, lag mean
-        // and max, and rewards_clipped, 0 when absent), losses' 9, time's 4.
-        assert!(tags.contains(&"charts/rewards_clipped"), "{tags:?}");
-        assert_eq!(tags.len(), 4 + 5 + 9 + 4, "{tags:?}");
+        // and max, and rewards_clipped, 0 when absent), losses' 9, time's 5
+        // (publish_s, 0 when absent).
+        assert!(tags.contains(&"charts/rewards_clipped") && tags.contains(&"time/publish_s"), "{tags:?}");
+        assert_eq!(tags.len(), 4 + 5 + 9 + 5, "{tags:?}");
         assert!(scalars.contains(&("losses/value_loss".to_owned(), 2.5)));
     }
 }

@@ -51,9 +51,12 @@ pub struct TransportConfig {
     /// so this only catches broken actors.
     pub max_abs_action: f64,
     /// Control messages (stop, evaluation requests) each actor may have
-    /// queued; when full, the oldest is dropped.
+    /// queued beyond one burst addressed to every actor (which each queue
+    /// holds too: `max_actors` more); when full, the oldest is dropped.
     pub control_queue: u64,
-    /// How often a waiting port removes the resources of crashed processes (ms).
+    /// How often a waiting port removes the resources of crashed processes
+    /// (ms): the learner every interval; each of N actors every N intervals
+    /// (together about once per interval, see `transport::cleanup`).
     pub cleanup_interval_ms: u64,
     /// The largest rendered animation (a GIF, bytes) one `renders` message
     /// can carry, actor → learner; fixes the shared-memory size of every

@@ -4,6 +4,15 @@
 //! every `transport.cleanup_interval_ms`, so survivors clean up after a
 //! `kill -9` and a restarted process finds usable services; nobody needs to
 //! touch `/dev/shm` or `/tmp/iceoryx2` by hand.
+//!
+//! A cleanup checks every node of the run (a file open and lock test each),
+//! so N actors each cleaning every interval cost N² checks per interval: at
+//! 128 actors on 2 cores that took half of every idle actor's time and
+//! starved the learner (docs/scale.md). An actor among N therefore spreads
+//! its cleanups out ([`Cleaner::spread_over`]): one every N intervals, so
+//! the actors together still clean about once per interval and a dead
+//! learner is still seen by all of them within about one interval (any
+//! cleanup removes it for everyone). The learner cleans every interval.
 
 use std::time::{Duration, Instant};
 
@@ -20,14 +29,22 @@ use super::run_id::RunId;
 pub struct Cleaner {
     config: IoxConfig,
     interval: Duration,
+    /// Cleanups are `spread` intervals apart ([`Cleaner::spread_over`]).
+    spread: u32,
     next_due: Instant,
     cleaned: u64,
 }
 
 impl Cleaner {
-    /// A cleaner for the run whose iceoryx2 config is `config`.
+    /// A cleaner for the run whose iceoryx2 config is `config`, cleaning every `interval`.
     pub fn new(config: IoxConfig, interval: Duration) -> Self {
-        Self { config, interval, next_due: Instant::now(), cleaned: 0 }
+        Self { config, interval, spread: 1, next_due: Instant::now(), cleaned: 0 }
+    }
+
+    /// From the next cleanup on, one every `peers` intervals (at least
+    /// one): what one of `peers` processes that share the duty does.
+    pub fn spread_over(&mut self, peers: usize) {
+        self.spread = u32::try_from(peers.max(1)).unwrap_or(u32::MAX);
     }
 
     /// Time until the next cleanup is due (zero if due).
@@ -45,7 +62,7 @@ impl Cleaner {
 
     /// Cleans now; returns the dead nodes removed.
     pub fn run_now(&mut self) -> u64 {
-        self.next_due = Instant::now() + self.interval;
+        self.next_due = Instant::now() + self.interval * self.spread;
         let state = Node::<ipc::Service>::try_cleanup_dead_nodes(&self.config);
         if state.cleanups > 0 {
             tracing::info!(removed = state.cleanups, "removed the resources of dead processes");
@@ -146,7 +163,23 @@ fn is_node_counter_of(name: &str, prefix: &str) -> bool {
 
 #[cfg(test)]
 mod tests {
-    use super::is_node_counter_of;
+    use super::{is_node_counter_of, Cleaner, Duration};
+
+    #[test]
+    fn a_cleaner_shared_by_n_peers_cleans_every_n_intervals() {
+        // Regression: 128 actors each cleaning every interval spent half
+        // their time checking each other's nodes (docs/scale.md).
+        let config = iceoryx2::config::Config::default();
+        let mut cleaner = Cleaner::new(config, Duration::from_secs(10));
+        assert!(cleaner.time_until_due().is_zero(), "the first cleanup is due at once");
+        cleaner.spread_over(4);
+        cleaner.run_now();
+        assert!(cleaner.time_until_due() > Duration::from_secs(30), "{:?}", cleaner.time_until_due());
+        cleaner.spread_over(0);
+        cleaner.run_now();
+        let due = cleaner.time_until_due();
+        assert!(due > Duration::from_secs(5) && due <= Duration::from_secs(10), "alone: every interval, {due:?}");
+    }
 
     #[test]
     fn only_the_runs_own_node_counter_matches() {

@@ -47,7 +47,8 @@ pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
     layout!(Transition; observation, action, log_prob, reward, terminal, truncated, reserved, privileged);
     layout!(EpisodeStats; episodes, successes, return_sum, length_sum_steps);
     layout!(BatchHeader; fingerprint, actor_id, observation_dim, sequence, policy_version, transitions, truncations,
-        episodes, final_observation, loan_time_ns, truncated_next_observations, send_time_ns, port_id, host);
+        episodes, final_observation, loan_time_ns, truncated_next_observations, send_time_ns, port_id, host, replayed,
+        reserved);
     layout!(NormaliserStats; count, clip, epsilon, enabled, reserved, mean, var);
     layout!(WeightsHeader; fingerprint, policy_version, weight_layout, weight_count, normaliser, loan_time_ns);
     layout!(ControlMessage; fingerprint, sequence, kind, actor_id, policy_version, count, request_id, first_episode,
@@ -78,9 +79,9 @@ mod tests {
     /// dimension or [`PROTOCOL_VERSION`] fails here until the pin is
     /// updated, so none goes unnoticed.
     const PINNED: [(ObservationPreset, u64); 3] = [
-        (ObservationPreset::Report, 0x0856_c3a5_d421_69af),
-        (ObservationPreset::Full, 0xd6aa_ea35_ee2a_1588),
-        (ObservationPreset::Robust, 0xda68_e466_5f9f_c4bf),
+        (ObservationPreset::Report, 0x038c_8ced_2ede_11ca),
+        (ObservationPreset::Full, 0x2088_3741_8d70_f775),
+        (ObservationPreset::Robust, 0x32a1_d21a_dffe_a19a),
     ];
 
     #[test]
@@ -118,6 +119,7 @@ mod tests {
                 + 8
                 + 8
                 + HOST_NAME_BYTES
+                + 8
         );
         assert_eq!(size_of::<NormaliserStats>(), 32 + 8 * MAX_OBSERVATION_DIM);
         assert_eq!(size_of::<WeightsHeader>(), 32 + size_of::<NormaliserStats>() + 8);

@@ -189,6 +189,12 @@ impl Contract {
         self.transport.max_actors as usize + TUNNEL_PORTS
     }
 
+    /// Control messages each actor's queue holds: one addressed to every
+    /// actor (a burst of `max_actors` from one request) plus `control_queue`.
+    pub fn control_buffer(&self) -> usize {
+        self.max_actors() + self.transport.control_queue as usize
+    }
+
     /// Ports of the other processes (learner, launcher) and the tunnel.
     fn max_other(&self) -> usize {
         self.transport.max_other_nodes as usize + TUNNEL_PORTS
@@ -337,7 +343,12 @@ pub fn weights_service(node: &Node<ipc::Service>, contract: &Contract) -> Result
 
 /// `control`: up to `max_other_nodes` publishers (the learner, a launcher),
 /// every actor subscribes; history 1 (a late actor still sees a stop),
-/// `control_queue` per subscriber, oldest dropped when full.
+/// oldest dropped when full. Every subscriber gets every message, also
+/// those addressed to other actors, so a request the learner sends to each
+/// actor in turn is a burst of `max_actors` messages in every queue: each
+/// queue holds such a burst plus `control_queue` ([`Contract::control_buffer`]),
+/// or an actor that reads after the burst would find its own message
+/// dropped and wait `training.collect_retry_s` for a retry.
 pub fn control_service(node: &Node<ipc::Service>, contract: &Contract) -> Result<ControlService, ServiceOpenError> {
     let builder = || {
         node.service_builder(&service_name(name::CONTROL))
@@ -345,7 +356,7 @@ pub fn control_service(node: &Node<ipc::Service>, contract: &Contract) -> Result
             .max_publishers(contract.max_other())
             .max_subscribers(contract.max_nodes())
             .max_nodes(contract.max_nodes())
-            .subscriber_max_buffer_size(contract.transport.control_queue as usize)
+            .subscriber_max_buffer_size(contract.control_buffer())
             .subscriber_max_borrowed_samples(1)
             .history_size(1)
             .enable_safe_overflow(true)

@@ -201,6 +201,8 @@ impl BatchWriter<'_> {
         header.loan_time_ns = loan_time_ns;
         header.port_id = port.port_id;
         header.host = port.host;
+        header.replayed = u32::from(port.replayed);
+        header.reserved = 0;
         header.send_time_ns = realtime_ns();
         // SAFETY: slots 0..len were written by `push`, the rest just above.
         let sample = unsafe { sample.assume_init() };

@@ -152,6 +152,7 @@ impl ActorPort {
             next_sequence: 0,
             port_id,
             host,
+            replayed: false,
             stats: ActorStats::default(),
             end_mark,
             services,

@@ -63,6 +63,8 @@ pub struct ActorPort {
     port_id: u64,
     /// [`BatchHeader::host`] of this port's batches.
     host: HostName,
+    /// [`BatchHeader::replayed`] of this port's batches.
+    replayed: bool,
     stats: ActorStats,
     /// The run's end mark: set when the stop arrives, read while no learner is here.
     end_mark: RunEndMark,
@@ -82,6 +84,12 @@ impl ActorPort {
     /// The run.
     pub fn run(&self) -> &RunId {
         &self.run
+    }
+
+    /// Marks every later batch of this port as replayed from a recording
+    /// ([`BatchHeader::replayed`]): what `actor replay` does.
+    pub fn mark_replayed(&mut self) {
+        self.replayed = true;
     }
 
     /// The counters.
@@ -104,6 +112,7 @@ impl ActorPort {
             if self.has_messages() {
                 return Ok(Wake::Events);
             }
+            self.spread_cleanups();
             self.cleaner.run_if_due();
             let left = deadline.map_or(Duration::MAX, |d| d.saturating_duration_since(Instant::now()));
             let slice = left.min(self.cleaner.time_until_due());
@@ -139,12 +148,22 @@ impl ActorPort {
     }
 
     /// Removes dead processes' resources if `transport.cleanup_interval_ms`
-    /// has passed since the last time (a `kill -9`ed learner's subscriber
+    /// times the number of actors has passed since the last time
+    /// (the actors share the duty; a `kill -9`ed learner's subscriber
     /// goes, so [`learner_connected`](Self::learner_connected) turns false);
     /// returns the dead nodes removed. [`wait`](Self::wait) does this too; an
     /// actor busy collecting calls it between fragments. Non-blocking.
     pub fn maintain(&mut self) -> u64 {
+        self.spread_cleanups();
         self.cleaner.run_if_due()
+    }
+
+    /// The actors share the clean-up duty: with N batch publishers (the
+    /// run's actors, a tunnel's), this one cleans every N intervals
+    /// (`super::cleanup`: N actors each checking every node every interval
+    /// is N² node checks).
+    fn spread_cleanups(&mut self) {
+        self.cleaner.spread_over(self.services.batches.dynamic_config().number_of_publishers());
     }
 
     /// True if the run was told to stop and no learner has served it since

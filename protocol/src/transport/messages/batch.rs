@@ -161,6 +161,13 @@ pub struct BatchHeader {
     pub port_id: u64,
     /// The host the actor runs on (checked on arrival).
     pub host: HostName,
+    /// 1 if the transitions were replayed from a recording (`actor replay`:
+    /// a load test of the learner, no physics), 0 if an environment made
+    /// them; nothing else differs, and the learner counts replayed batches
+    /// apart. Any other value is refused on arrival.
+    pub replayed: u32,
+    /// Zero; keeps the layout free of implicit padding.
+    pub reserved: u32,
 }
 
 /// Time-limit cut-offs one batch can carry. The config is refused if a

@@ -50,6 +50,15 @@ pub fn check_batch(
     if let Err(e) = crate::transport::messages::HostName::from_bytes(*header.host.bytes()) {
         return Err(Reject::new(K::Origin, format!("actor {}: {e}", header.actor_id)));
     }
+    if header.replayed > 1 || header.reserved != 0 {
+        return Err(Reject::new(
+            K::Malformed,
+            format!(
+                "actor {}: replayed {} reserved {} (0 or 1, and 0)",
+                header.actor_id, header.replayed, header.reserved
+            ),
+        ));
+    }
     if u64::from(header.actor_id) >= rules.max_actors {
         return Err(Reject::new(
             K::ActorId,

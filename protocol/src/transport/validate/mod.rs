@@ -70,6 +70,12 @@ mod tests {
         assert_eq!(kind(&BatchHeader { actor_id: 2, ..h }, &s, Some(3)), RejectKind::ActorId);
         assert_eq!(kind(&BatchHeader { port_id: 0, ..h }, &s, Some(3)), RejectKind::Origin);
         assert_eq!(kind(&BatchHeader { host: Default::default(), ..h }, &s, Some(3)), RejectKind::Origin);
+        assert_eq!(kind(&BatchHeader { replayed: 2, ..h }, &s, Some(3)), RejectKind::Malformed);
+        assert_eq!(kind(&BatchHeader { reserved: 1, ..h }, &s, Some(3)), RejectKind::Malformed);
+        assert!(
+            check_batch(&BatchHeader { replayed: 1, ..h }, &s, &rules(), Some(3)).is_ok(),
+            "a replay's batch passes"
+        );
         assert_eq!(kind(&BatchHeader { transitions: 5, ..h }, &s, Some(3)), RejectKind::Size);
         assert_eq!(kind(&BatchHeader { observation_dim: 16, ..h }, &s, Some(3)), RejectKind::Size);
         assert_eq!(kind(&h, &s[..3], Some(3)), RejectKind::Size);

@@ -23,30 +23,35 @@
 //!   ([`RunEnd::Terminated`]) and a learner absent for
 //!   `training.learner_gone_timeout_s` ([`RunEnd::LearnerGone`]).
 //!
-//! Sampling: noise from a ChaCha8 stream seeded by (seed, actor id);
-//! training episode i of actor a starts from episode i of
-//! `SeedSet::training(seed, a)` (`grasp_protocol::seeds`: never an
-//! evaluation's seed). One actor with the same seed and the synchronous lag
-//! policy therefore produces the same samples run after run.
+//! Where the steps come from is a [`StepSource`]: the physics
+//! ([`physics::Physics`], with its sampling seeds; one actor with the same
+//! seed and the synchronous lag policy produces the same samples run after
+//! run) or a recording (`actor replay`, [`crate::replay`]). Everything
+//! above, the protocol, is this file's and the same for both.
+//!
+//! One concern a file: the protocol loop here, the error in `error.rs`,
+//! the source's contract in `source.rs`, the physics in `physics.rs`.
 
+mod error;
+pub mod physics;
+pub mod source;
+
+use std::path::Path;
 use std::time::{Duration, Instant};
 
-use grasp_protocol::config::{Config, ACTION_DIM, MAX_OBSERVATION_DIM};
+use grasp_protocol::config::Config;
 use grasp_protocol::evaluation::EvaluationRequest;
-use grasp_protocol::policy::{gaussian_log_prob, PolicyBuildError, PolicyScratch, PolicySnapshot};
-use grasp_protocol::seeds::SeedSet;
+use grasp_protocol::policy::{PolicyBuildError, PolicySnapshot};
 use grasp_protocol::transport::{
-    ActorPort, ConnectError, Control, EpisodeSummary, EvalResult, HostName, LoanBatchError, PublishBatchError,
-    PublishEvalResultError, ReceiveMessageError, ReceivedWeights, RunId, StepEnd, WaitError, Wake, WriteBatchError,
+    ActorPort, Control, EvalResult, HostName, PublishBatchError, ReceivedWeights, RunId, Wake,
 };
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 
-use crate::env::{EnvError, Environment, EpisodeEnd, UnservableDraws};
-use crate::eval::{evaluate, evaluate_observed};
-use crate::policy::LearnedPolicy;
-use crate::render::Recorder;
+pub use error::ActorRunError;
+use physics::Physics;
+use source::StepSource;
+
+use crate::env::UnservableDraws;
+use crate::recording::RecordingWriter;
 
 /// Who this actor is in the run.
 #[derive(Debug, Clone)]
@@ -59,6 +64,9 @@ pub struct ActorSettings {
     pub seed: u64,
     /// The host name its batches carry (`None`: this machine's).
     pub host: Option<HostName>,
+    /// Marks its batches as replayed from a recording
+    /// (`BatchHeader::replayed`): `actor replay` sets it.
+    pub replayed: bool,
 }
 
 /// Why the actor ended.
@@ -109,46 +117,6 @@ pub struct ActorReport {
     pub unservable_draws: UnservableDraws,
 }
 
-/// The actor failed.
-#[derive(Debug, thiserror::Error)]
-pub enum ActorRunError {
-    /// Joining the run failed.
-    #[error("cannot join the run: {0}")]
-    Connect(#[from] ConnectError),
-    /// The environment could not be built.
-    #[error("cannot build the environment: {0}")]
-    Environment(#[from] EnvError),
-    /// Receiving weights or control failed.
-    #[error(transparent)]
-    Receive(#[from] ReceiveMessageError),
-    /// Waiting failed.
-    #[error(transparent)]
-    Wait(#[from] WaitError),
-    /// The shared memory for a batch could not be loaned.
-    #[error(transparent)]
-    Loan(#[from] LoanBatchError),
-    /// A step could not be written into the batch.
-    #[error(transparent)]
-    Write(#[from] WriteBatchError),
-    /// A batch could not be published for a reason other than an absent learner.
-    #[error(transparent)]
-    Publish(PublishBatchError),
-    /// An evaluation result could not be sent.
-    #[error(transparent)]
-    EvalResult(#[from] PublishEvalResultError),
-    /// Received weights do not fit this actor's config.
-    #[error(
-        "weights version {version} do not fit this actor's policy layout ({reason}); start the actor with the \
-         learner's config file"
-    )]
-    Weights {
-        /// The version received.
-        version: u64,
-        /// Why.
-        reason: String,
-    },
-}
-
 /// How long a sleeping actor waits before it checks on the learner again.
 const IDLE_WAIT: Duration = Duration::from_millis(500);
 
@@ -159,56 +127,55 @@ struct Quota {
     remaining: u64,
 }
 
-/// Runs the actor until stop, a signal or the learner's absence.
-pub fn run(config: &Config, settings: &ActorSettings) -> Result<ActorReport, ActorRunError> {
+/// Runs the actor until stop, a signal or the learner's absence; with
+/// `record`, every fragment it makes is also appended to that recording
+/// ([`crate::recording`]).
+pub fn run(config: &Config, settings: &ActorSettings, record: Option<&Path>) -> Result<ActorReport, ActorRunError> {
     let started = Instant::now();
-    let mut actor = Actor::new(config, settings, started)?;
+    let record = record.map(|path| RecordingWriter::create(path, config)).transpose()?;
+    let source = Physics::new(config, settings.actor_id, settings.seed, record)?;
+    run_with(config, settings, source, started)
+}
+
+/// Runs an actor whose steps come from `source`, as [`run`] does; `started`
+/// is when the process began (for [`ActorReport::first_weights_after_s`]).
+pub fn run_with<S: StepSource>(
+    config: &Config,
+    settings: &ActorSettings,
+    source: S,
+    started: Instant,
+) -> Result<ActorReport, ActorRunError> {
+    let mut actor = Actor::new(config, settings, source, started)?;
     actor.main_loop()
 }
 
-struct Actor {
+struct Actor<S> {
     config: Config,
     id: u32,
     port: ActorPort,
-    env: Environment,
-    eval_env: Option<Environment>,
+    source: S,
     policy: Option<PolicySnapshot>,
-    scratch: PolicyScratch,
-    rng: ChaCha8Rng,
-    training_seeds: SeedSet,
-    episode_index: u64,
-    episode_return: f64,
-    episode_length: u64,
     quota: Quota,
     pending_collect: Option<Quota>,
     started: Instant,
     report: ActorReport,
 }
 
-impl Actor {
-    fn new(config: &Config, settings: &ActorSettings, started: Instant) -> Result<Self, ActorRunError> {
-        let port = match settings.host {
+impl<S: StepSource> Actor<S> {
+    fn new(config: &Config, settings: &ActorSettings, source: S, started: Instant) -> Result<Self, ActorRunError> {
+        let mut port = match settings.host {
             Some(host) => ActorPort::connect_on(config, &settings.run, settings.actor_id, host)?,
             None => ActorPort::connect(config, &settings.run, settings.actor_id)?,
         };
-        let mut env = Environment::new(config)?;
-        let training_seeds = SeedSet::training(settings.seed, settings.actor_id);
-        env.reset(training_seeds.episode_seed(0));
-        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
-        rng.set_stream(u64::from(settings.actor_id));
+        if settings.replayed {
+            port.mark_replayed();
+        }
         Ok(Self {
             config: config.clone(),
             id: settings.actor_id,
             port,
-            env,
-            eval_env: None,
+            source,
             policy: None,
-            scratch: PolicyScratch::default(),
-            rng,
-            training_seeds,
-            episode_index: 0,
-            episode_return: 0.0,
-            episode_length: 0,
             quota: Quota { version: 0, remaining: 0 },
             pending_collect: None,
             started,
@@ -295,7 +262,19 @@ impl Actor {
                 return Ok(self.end(RunEnd::LearnerGone));
             }
             if self.quota.remaining > 0 && self.policy.is_some() && learner {
-                self.collect_fragment()?;
+                let due_in = self.source.next_fragment_in();
+                if due_in.is_zero() {
+                    self.collect_fragment()?;
+                } else {
+                    // A replay at a chosen rate: asleep until its next
+                    // fragment is due, awake for control messages.
+                    let start = Instant::now();
+                    let wake = self.port.wait(due_in.min(IDLE_WAIT))?;
+                    self.report.wait_s += start.elapsed().as_secs_f64();
+                    if wake == Wake::TerminationRequest {
+                        return Ok(self.end(RunEnd::Terminated));
+                    }
+                }
                 idle_since = Instant::now();
                 continue;
             }
@@ -320,12 +299,7 @@ impl Actor {
     fn end(&mut self, end: RunEnd) -> ActorReport {
         self.report.end = end;
         self.report.weights_received = self.port.stats().weights_received;
-        let mut unservable = self.env.unservable_draws();
-        if let Some(e) = &self.eval_env {
-            let u = e.unservable_draws();
-            unservable.redraws += u.redraws;
-            unservable.fixed_scene_fallbacks += u.fixed_scene_fallbacks;
-        }
+        let unservable: UnservableDraws = self.source.unservable_draws();
         self.report.unservable_draws = unservable;
         tracing::info!(
             actor_id = self.id,
@@ -400,55 +374,11 @@ impl Actor {
         let start = Instant::now();
         let policy = self.policy.as_ref().expect("collect_fragment runs with a policy");
         let version = policy.policy_version();
-        let dim = self.config.observation.preset.dim();
-        let max_abs = self.config.transport.max_abs_action as f32;
         let mut batch = self.port.begin_batch(version)?;
-        let mut observation = [0.0f32; MAX_OBSERVATION_DIM];
-        let (mut mean, mut std) = ([0.0f32; ACTION_DIM], [0.0f32; ACTION_DIM]);
-        let mut steps = 0u64;
-        while !batch.is_full() {
-            observation[..dim].copy_from_slice(self.env.observation());
-            let obs = &observation[..dim];
-            let privileged = self.env.privileged();
-            if let Err(e) = policy.action_mean_std_into(obs, &mut self.scratch, &mut mean, &mut std) {
-                unreachable!("the policy's layout was checked against the config: {e}");
-            }
-            // The Gaussian sample, stored unclipped (the environment clips
-            // what it applies); only absurd values are bounded, so that the
-            // learner's range check never drops a whole batch.
-            let mut action = [0.0f32; ACTION_DIM];
-            for i in 0..ACTION_DIM {
-                let noise: f32 = self.rng.sample(StandardNormal);
-                action[i] = (mean[i] + std[i] * noise).clamp(-max_abs, max_abs);
-            }
-            let log_prob = gaussian_log_prob(&action, &mean, &std);
-            let outcome = self.env.step([f64::from(action[0]), f64::from(action[1])]);
-            steps += 1;
-            self.episode_return += outcome.reward;
-            self.episode_length += 1;
-            let summary = EpisodeSummary {
-                episode_return: self.episode_return,
-                length_steps: self.episode_length,
-                success: outcome.end == Some(EpisodeEnd::Success),
-            };
-            let end = if outcome.terminal {
-                StepEnd::Terminal(summary)
-            } else if outcome.truncated {
-                StepEnd::Truncated { next_observation: self.env.observation(), episode: summary }
-            } else {
-                StepEnd::Continues
-            };
-            batch.push(obs, privileged, action, log_prob, outcome.reward as f32, end)?;
-            if outcome.terminal || outcome.truncated {
-                self.report.episodes += 1;
-                self.episode_index += 1;
-                self.episode_return = 0.0;
-                self.episode_length = 0;
-                self.env.reset(self.training_seeds.episode_seed(self.episode_index));
-            }
-        }
-        self.report.env_steps += steps;
-        let published = batch.publish(self.env.observation());
+        let filled = self.source.fill(&mut batch, policy)?;
+        self.report.env_steps += filled.steps;
+        self.report.episodes += filled.episodes;
+        let published = batch.publish(self.source.final_observation());
         self.report.collect_s += start.elapsed().as_secs_f64();
         match published {
             Ok(sequence) => {
@@ -488,14 +418,6 @@ impl Actor {
         Some(policy)
     }
 
-    /// The environment evaluations and renders run in (built on first use).
-    fn eval_env(&mut self) -> Result<&mut Environment, ActorRunError> {
-        Ok(match &mut self.eval_env {
-            Some(env) => env,
-            slot => slot.insert(Environment::new(&self.config)?),
-        })
-    }
-
     /// Draws the requested episodes as an animation and sends it. Failures
     /// to draw or send are logged, not fatal: the learner goes without it.
     fn render(
@@ -507,21 +429,9 @@ impl Actor {
         let Some(policy) = self.policy_for("render", request_id, requested_version) else { return Ok(()) };
         let start = Instant::now();
         let version = policy.policy_version();
-        let period = self.config.physics.control_period_s;
-        let render_config = self.config.render.clone();
-        let env = self.eval_env()?;
-        let mut learned = LearnedPolicy::from_snapshot(policy);
-        let mut recorder = Recorder::new();
-        let totals = evaluate_observed(env, &mut learned, request, &mut [&mut recorder])
-            .expect("recording an evaluation does no I/O");
+        let animation = self.source.render(policy, request)?;
         self.report.eval_s += start.elapsed().as_secs_f64();
-        let animation = match recorder.into_recording().render(&render_config, period) {
-            Ok(a) => a,
-            Err(e) => {
-                tracing::warn!(actor_id = self.id, request_id, error = %e, "cannot draw the requested animation");
-                return Ok(());
-            }
-        };
+        let Some(animation) = animation else { return Ok(()) };
         match self.port.publish_render(request_id, version, animation.frames, &animation.gif) {
             Ok(()) => {
                 self.report.renders += 1;
@@ -529,7 +439,6 @@ impl Actor {
                     actor_id = self.id,
                     request_id,
                     policy_version = version,
-                    successes = totals.ends.success,
                     frames = animation.frames,
                     bytes = animation.gif.len(),
                     render_s = start.elapsed().as_secs_f64(),
@@ -550,10 +459,8 @@ impl Actor {
     ) -> Result<(), ActorRunError> {
         let Some(policy) = self.policy_for("evaluation", request_id, requested_version) else { return Ok(()) };
         let start = Instant::now();
-        let env = self.eval_env()?;
         let version = policy.policy_version();
-        let mut learned = LearnedPolicy::from_snapshot(policy);
-        let totals = evaluate(env, &mut learned, request, None).expect("evaluation without a trace does no I/O");
+        let totals = self.source.evaluate(policy, request)?;
         self.report.eval_episodes += totals.episodes;
         self.report.eval_s += start.elapsed().as_secs_f64();
         tracing::info!(

@@ -1,0 +1,206 @@
+//! The physics source of `actor run` ([`Physics`]): each step chosen by
+//! the current policy's *sampled* action in the rapier environment, and
+//! evaluations and animations run in a second environment, so the training
+//! episodes in progress are untouched.
+//!
+//! Sampling: noise from a ChaCha8 stream seeded by (seed, actor id);
+//! training episode i of actor a starts from episode i of
+//! `SeedSet::training(seed, a)` (`grasp_protocol::seeds`: never an
+//! evaluation's seed). With `--record FILE` every fragment is also appended
+//! to a recording ([`crate::recording`]) that `actor replay` plays back.
+
+use grasp_protocol::config::{Config, ACTION_DIM, MAX_OBSERVATION_DIM};
+use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest, EvaluationTotals};
+use grasp_protocol::policy::{gaussian_log_prob, PolicyScratch, PolicySnapshot};
+use grasp_protocol::seeds::SeedSet;
+use grasp_protocol::transport::{BatchWriter, EpisodeSummary, StepEnd};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+use super::error::ActorRunError;
+use super::source::{Filled, StepSource};
+use crate::env::{Environment, EpisodeEnd, UnservableDraws};
+use crate::eval::{evaluate, evaluate_observed, outcome_of};
+use crate::policy::LearnedPolicy;
+use crate::recording::{RecordedEnd, RecordedEpisode, RecordedFragment, RecordedStep, RecordingWriter};
+use crate::render::{Animation, Recorder};
+
+/// An actor's environments, sampling noise and training episodes.
+pub struct Physics {
+    config: Config,
+    actor_id: u32,
+    env: Environment,
+    eval_env: Option<Environment>,
+    scratch: PolicyScratch,
+    rng: ChaCha8Rng,
+    training_seeds: SeedSet,
+    episode_index: u64,
+    episode_return: f64,
+    episode_length: u64,
+    /// `--record`: the file and the fragment being filled.
+    recording: Option<(RecordingWriter, RecordedFragment)>,
+}
+
+impl Physics {
+    /// Actor `actor_id`'s source with sampling seed `seed`; with `record`,
+    /// every fragment is also appended to that recording.
+    pub fn new(
+        config: &Config,
+        actor_id: u32,
+        seed: u64,
+        record: Option<RecordingWriter>,
+    ) -> Result<Self, ActorRunError> {
+        let mut env = Environment::new(config)?;
+        let training_seeds = SeedSet::training(seed, actor_id);
+        env.reset(training_seeds.episode_seed(0));
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(u64::from(actor_id));
+        Ok(Self {
+            config: config.clone(),
+            actor_id,
+            env,
+            eval_env: None,
+            scratch: PolicyScratch::default(),
+            rng,
+            training_seeds,
+            episode_index: 0,
+            episode_return: 0.0,
+            episode_length: 0,
+            recording: record.map(|w| (w, RecordedFragment::default())),
+        })
+    }
+
+    /// The environment evaluations and renders run in (built on first use).
+    fn eval_env(&mut self) -> Result<&mut Environment, ActorRunError> {
+        Ok(match &mut self.eval_env {
+            Some(env) => env,
+            slot => slot.insert(Environment::new(&self.config)?),
+        })
+    }
+}
+
+impl StepSource for Physics {
+    fn fill(&mut self, batch: &mut BatchWriter<'_>, policy: &PolicySnapshot) -> Result<Filled, ActorRunError> {
+        let dim = self.config.observation.preset.dim();
+        let max_abs = self.config.transport.max_abs_action as f32;
+        let mut observation = [0.0f32; MAX_OBSERVATION_DIM];
+        let (mut mean, mut std) = ([0.0f32; ACTION_DIM], [0.0f32; ACTION_DIM]);
+        let mut filled = Filled::default();
+        while !batch.is_full() {
+            observation[..dim].copy_from_slice(self.env.observation());
+            let obs = &observation[..dim];
+            let privileged = self.env.privileged();
+            if let Err(e) = policy.action_mean_std_into(obs, &mut self.scratch, &mut mean, &mut std) {
+                unreachable!("the policy's layout was checked against the config: {e}");
+            }
+            // The Gaussian sample, stored unclipped (the environment clips
+            // what it applies); only absurd values are bounded, so that the
+            // learner's range check never drops a whole batch.
+            let mut action = [0.0f32; ACTION_DIM];
+            for i in 0..ACTION_DIM {
+                let noise: f32 = self.rng.sample(StandardNormal);
+                action[i] = (mean[i] + std[i] * noise).clamp(-max_abs, max_abs);
+            }
+            let log_prob = gaussian_log_prob(&action, &mean, &std);
+            let outcome = self.env.step([f64::from(action[0]), f64::from(action[1])]);
+            filled.steps += 1;
+            self.episode_return += outcome.reward;
+            self.episode_length += 1;
+            let summary = EpisodeSummary {
+                episode_return: self.episode_return,
+                length_steps: self.episode_length,
+                success: outcome.end == Some(EpisodeEnd::Success),
+            };
+            let end = if outcome.terminal {
+                StepEnd::Terminal(summary)
+            } else if outcome.truncated {
+                StepEnd::Truncated { next_observation: self.env.observation(), episode: summary }
+            } else {
+                StepEnd::Continues
+            };
+            if let Some((_, fragment)) = &mut self.recording {
+                let episode = RecordedEpisode {
+                    episode_return: summary.episode_return,
+                    length_steps: summary.length_steps,
+                    outcome: outcome.end.as_ref().map_or(EpisodeOutcome::TimeLimit, outcome_of),
+                };
+                let end = match end {
+                    StepEnd::Continues => RecordedEnd::Continues,
+                    StepEnd::Terminal(_) => RecordedEnd::Terminal(episode),
+                    StepEnd::Truncated { next_observation, .. } => {
+                        RecordedEnd::Truncated { next_observation: next_observation.to_vec(), episode }
+                    }
+                };
+                let reward = outcome.reward as f32;
+                fragment.steps.push(RecordedStep {
+                    observation: obs.to_vec(),
+                    privileged,
+                    action,
+                    log_prob,
+                    reward,
+                    end,
+                });
+            }
+            batch.push(obs, privileged, action, log_prob, outcome.reward as f32, end)?;
+            if outcome.terminal || outcome.truncated {
+                filled.episodes += 1;
+                self.episode_index += 1;
+                self.episode_return = 0.0;
+                self.episode_length = 0;
+                self.env.reset(self.training_seeds.episode_seed(self.episode_index));
+            }
+        }
+        if let Some((writer, fragment)) = &mut self.recording {
+            writer.append(fragment)?;
+            fragment.steps.clear();
+        }
+        Ok(filled)
+    }
+
+    fn final_observation(&self) -> &[f32] {
+        self.env.observation()
+    }
+
+    fn evaluate(
+        &mut self,
+        policy: PolicySnapshot,
+        request: &EvaluationRequest,
+    ) -> Result<EvaluationTotals, ActorRunError> {
+        let env = self.eval_env()?;
+        let mut learned = LearnedPolicy::from_snapshot(policy);
+        Ok(evaluate(env, &mut learned, request, None).expect("evaluation without a trace does no I/O"))
+    }
+
+    fn render(
+        &mut self,
+        policy: PolicySnapshot,
+        request: &EvaluationRequest,
+    ) -> Result<Option<Animation>, ActorRunError> {
+        let period = self.config.physics.control_period_s;
+        let render_config = self.config.render.clone();
+        let actor_id = self.actor_id;
+        let env = self.eval_env()?;
+        let mut learned = LearnedPolicy::from_snapshot(policy);
+        let mut recorder = Recorder::new();
+        evaluate_observed(env, &mut learned, request, &mut [&mut recorder])
+            .expect("recording an evaluation does no I/O");
+        match recorder.into_recording().render(&render_config, period) {
+            Ok(a) => Ok(Some(a)),
+            Err(e) => {
+                tracing::warn!(actor_id, error = %e, "cannot draw the requested animation");
+                Ok(None)
+            }
+        }
+    }
+
+    fn unservable_draws(&self) -> UnservableDraws {
+        let mut unservable = self.env.unservable_draws();
+        if let Some(e) = &self.eval_env {
+            let u = e.unservable_draws();
+            unservable.redraws += u.redraws;
+            unservable.fixed_scene_fallbacks += u.fixed_scene_fallbacks;
+        }
+        unservable
+    }
+}
