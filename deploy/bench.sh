@@ -34,6 +34,7 @@ declare -A group_lines=(
   [train]="train_env_steps_per_s"
   [remote]="remote_batch_latency_ms_p50 remote_batches_per_s"
   [tunnel]="tunnel_idle_cpu_percent"
+  [replay]="replay_samples_per_s_8_actors replay_samples_per_s_32_actors replay_samples_per_s_128_actors learner_update_bound_samples_per_s"
   [scale]="train_env_steps_per_s_1_actor train_env_steps_per_s_3_actors ppo_update_ms_1024_samples_1_threads ppo_update_ms_1024_samples_2_threads ppo_update_ms_4096_samples_1_threads ppo_update_ms_4096_samples_2_threads ppo_update_ms_16384_samples_1_threads ppo_update_ms_16384_samples_2_threads"
 )
 declare -A group_bins=(
@@ -44,9 +45,10 @@ declare -A group_bins=(
   [train]="actor learner"
   [remote]="actor learner grasp-tunnel"
   [tunnel]="grasp-tunnel"
+  [replay]="actor learner"
   [scale]="actor learner"
 )
-group_order=(sim velocity_arm ppo ipc train remote tunnel scale)
+group_order=(sim velocity_arm ppo ipc train remote tunnel replay scale)
 group_command() {
   local short_flag=()
   [ "$short" = 1 ] && short_flag=(--short)
@@ -58,6 +60,7 @@ group_command() {
     train) train_bench 2 train_env_steps_per_s ;;
     remote) remote_bench ;;
     tunnel) tunnel_idle_bench ;;
+    replay) replay_bench ;;
     scale)
       train_bench 1 train_env_steps_per_s_1_actor
       train_bench 3 train_env_steps_per_s_3_actors
@@ -172,6 +175,33 @@ remote_bench() {
 # 30 s (--short: 2 s) after 3 s to settle: their CPU time (user + system,
 # /proc/PID/stat) over the window in percent of one core, the mean of the
 # two. A tunnel that does not start fails the line (exit 1).
+# replay_bench: deploy/scale.sh on the fast preset, synchronous, with 8, 32
+# and 128 replay actors (`actor replay`, no physics; each iteration one
+# 256-step batch from every actor): replay_samples_per_s_<N>_actors, the
+# samples the learner trained on per second of its iteration time, and
+# learner_update_bound_samples_per_s, its update alone at the 128-actor
+# cell's size (what a perfect transport would reach). The cells' other
+# numbers (latencies, broadcast, collect, stale and lost batches, RSS) go to
+# stderr; docs/scale.md has them all. A failed cell fails the benchmark.
+replay_bench() {
+  local dir line n
+  dir="$(mktemp -d)"
+  deploy/scale.sh --bin "$bin" --out "$dir" --presets fast --modes sync --actors "8 32 128" \
+    $([ "$short" = 1 ] && echo --short) >"$dir/cells.jsonl" 2>"$dir/scale.err" || {
+    { echo "bench.sh: replay: deploy/scale.sh failed (kept in $dir):"; cat "$dir/scale.err"; } >&2
+    exit 1
+  }
+  for n in 8 32 128; do
+    line="$(grep "\"actors\": $n," "$dir/cells.jsonl")"
+    printf '{"name": "replay_samples_per_s_%s_actors", "value": %s, "unit": "samples/s"}\n' "$n" \
+      "$(sed -n 's/.*"samples_per_s": \([0-9.]*\).*/\1/p' <<<"$line")"
+    echo "replay bench ($n actors): $line" >&2
+  done
+  printf '{"name": "learner_update_bound_samples_per_s", "value": %s, "unit": "samples/s"}\n' \
+    "$(sed -n 's/.*"update_bound_samples_per_s": \([0-9.]*\).*/\1/p' <<<"$line")"
+  rm -rf "$dir"
+}
+
 tunnel_idle_bench() {
   local dir run port seconds=30 t pid_a pid_b ticks_a ticks_b hz
   [ "$short" = 1 ] && seconds=2

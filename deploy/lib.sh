@@ -132,8 +132,13 @@ grasp_status_in() {
 # (`learner config get`: strings bare); exits 2 with its message if the
 # config is invalid or has no such key.
 grasp_config_get() {
-  "$bin/learner" config get "$1" --config "$config" || exit 2
+  "$bin/learner" config get "$1" --config "$config" "${grasp_config_sets[@]}" || exit 2
 }
+# The --set KEY=VALUE flags (`--set` `KEY=VALUE` pairs) a script gives the
+# binaries: grasp_config_get reads the config with them.
+grasp_config_sets=()
+# What grasp_start_actor runs: `actor run`, or `actor replay --recording FILE ...`.
+grasp_actor_command=(run)
 
 # grasp_setup_run NAME [DIR_PREFIX]: the run's folder (run_dir, default
 # runs/DIR_PREFIX<UTC time>; logs in its logs/), the binaries (bin), a
@@ -193,14 +198,14 @@ grasp_start_learner() {
   grasp_learner_pid=$!
 }
 
-# grasp_start_actor ID [NAME [ARG...]]: `actor run` as actor ID of the run
+# grasp_start_actor ID [NAME [ARG...]]: `actor run` (or grasp_actor_command) as actor ID of the run
 # with ARG... added; its report appended to logs/NAME.json, its log to
 # logs/NAME.log (NAME: actor-ID when empty). Sets grasp_actor_pid[ID] and
 # grasp_actor_started_ms[ID].
 grasp_start_actor() {
   local id="$1" name="${2:-actor-$1}"
   shift "$(($# < 2 ? $# : 2))"
-  grasp_spawn "$logs/$name.json" "$logs/$name.log" "$bin/actor" --log-format json run \
+  grasp_spawn "$logs/$name.json" "$logs/$name.log" "$bin/actor" --log-format json "${grasp_actor_command[@]}" \
     --config "$config" --run-id "$run_id" --actor-id "$id" "$@"
   grasp_actor_pid[id]=$!
   grasp_clock_ms

@@ -5,6 +5,7 @@
 #                       [--solver-iterations N] [--resume] [--bin DIR]
 #                       [--listen ENDPOINT]... [--connect ENDPOINT]... [--run-id ID] [--first-actor N]
 #                       [--host NAME] [--tunnel-arg ARG]...
+#                       [--set KEY=VALUE]... [--record FILE] [--replay FILE [--steps-per-s R]]
 #
 # Builds the release binaries on first use (deploy/env.sh provides CPU
 # libtorch), starts one learner and N actors (default 2) on a fresh run id
@@ -39,6 +40,14 @@
 # carry (default: the machine's); --tunnel-arg ARG passes ARG on to
 # grasp-tunnel (TLS: --tunnel-arg --tls-root-ca --tunnel-arg FILE ...).
 #
+# --set KEY=VALUE (repeatable) replaces a config value in the learner, the
+# actors and this script's own reads (`learner train --set`), recorded with
+# the run. --record FILE has the first actor also append its fragments to
+# FILE (`actor run --record`; a restarted actor does not record again).
+# --replay FILE starts `actor replay --recording FILE` processes instead of
+# physics actors (a load test of the learner, docs/scale.md), each at
+# --steps-per-s R control steps per second (default 0: as fast as it can).
+#
 # Restarts follow the systemd units (deploy/systemd/, the one owner of the
 # policy): an actor or the tunnel that ends with a status but 0 is started
 # again after its unit's RestartSec, except for the units'
@@ -63,9 +72,14 @@ config="$repo/assets/config/fast.toml"
 run_dir="" iterations="" seed="" bin="" solver_iterations=""
 resume=0
 listen=() connect=() tunnel_args=() given_run_id="" first_actor=0 host=""
+sets=() record="" replay="" steps_per_s=""
 grasp_own_flag() {
-  [ $# -ge 2 ] || case "$1" in --listen | --connect | --run-id | --first-actor | --host | --tunnel-arg) grasp_bad_usage "$1 needs a value" ;; esac
+  [ $# -ge 2 ] || case "$1" in --listen | --connect | --run-id | --first-actor | --host | --tunnel-arg | --set | --record | --replay | --steps-per-s) grasp_bad_usage "$1 needs a value" ;; esac
   case "$1" in
+    --set) sets+=(--set "$2"); grasp_used=2 ;;
+    --record) record="$2"; grasp_used=2 ;;
+    --replay) replay="$2"; grasp_used=2 ;;
+    --steps-per-s) steps_per_s="$2"; grasp_used=2 ;;
     --resume) resume=1 ;;
     --listen) listen+=("$2"); grasp_used=2 ;;
     --connect) connect+=("$2"); grasp_used=2 ;;
@@ -88,6 +102,17 @@ grasp_own_flag() {
 }
 grasp_parse_flags "--actors --config --run-dir --iterations --seed --bin" "$@"
 grasp_check_flags
+grasp_config_sets=("${sets[@]}")
+[ -z "$steps_per_s" ] || [ -n "$replay" ] || grasp_bad_usage "--steps-per-s paces replay actors: give --replay FILE too"
+if [ -n "$replay" ]; then
+  [ -z "$record" ] || grasp_bad_usage "--record records physics actors; --replay runs none"
+  [ -f "$replay" ] || { echo "$grasp_script: --replay $replay: no such recording" >&2; exit 2; }
+  replay="$(cd "$(dirname "$replay")" && pwd)/$(basename "$replay")"
+  grasp_actor_command=(replay --recording "$replay" --steps-per-s "${steps_per_s:-0}")
+fi
+if [ -n "$record" ]; then
+  record="$(cd "$(dirname "$record")" && pwd)/$(basename "$record")"
+fi
 # Only actors and the tunnel here: the learner is on the host connected to.
 actors_only=0
 [ ${#connect[@]} -gt 0 ] && [ ${#listen[@]} -eq 0 ] && actors_only=1
@@ -102,17 +127,18 @@ if [ -n "$given_run_id" ]; then
   run_id="$given_run_id"
 fi
 
-learner_args=(--progress text)
+learner_args=(--progress text "${sets[@]}")
 [ -n "$iterations" ] && learner_args+=(--iterations "$iterations")
 [ -n "$seed" ] && learner_args+=(--seed "$seed")
 [ "$resume" = 1 ] && learner_args+=(--resume)
-actor_args=()
-[ -n "$seed" ] && actor_args=(--seed "$seed")
+actor_args=("${sets[@]}")
 [ -n "$host" ] && actor_args+=(--host "$host")
-if [ -n "$solver_iterations" ]; then
-  learner_args+=(--solver-iterations "$solver_iterations")
-  actor_args+=(--solver-iterations "$solver_iterations")
+if [ -z "$replay" ]; then
+  # Replay actors have no physics and no sampling seed.
+  [ -n "$seed" ] && actor_args+=(--seed "$seed")
+  [ -n "$solver_iterations" ] && actor_args+=(--solver-iterations "$solver_iterations")
 fi
+[ -n "$solver_iterations" ] && learner_args+=(--solver-iterations "$solver_iterations")
 
 # Refused before anything starts: ids the run's transport.max_actors does
 # not allow (their actors would exit 2 at once).
@@ -142,7 +168,11 @@ fi
 for i in "${actor_ids[@]}"; do
   : >"$logs/actor-$i.json"
   : >"$logs/actor-$i.log"
-  grasp_start_actor "$i" "" "${actor_args[@]}"
+  if [ -n "$record" ] && [ "$i" = "${actor_ids[0]}" ]; then
+    grasp_start_actor "$i" "" "${actor_args[@]}" --record "$record"
+  else
+    grasp_start_actor "$i" "" "${actor_args[@]}"
+  fi
 done
 
 # One progress line per iteration, from the learner's standard output.

@@ -291,3 +291,36 @@ fn more_actors_than_transport_max_actors_are_refused_before_anything_starts() {
     assert!(!dir.path().join("run/logs/learner.log").exists(), "nothing started: {stderr}");
     assert!(!dir.path().join("run/logs/actor-0.log").exists(), "nothing started: {stderr}");
 }
+
+#[test]
+fn a_set_reaches_the_scripts_own_reads_and_a_pace_without_a_replay_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = tiny_training_config(dir.path(), &[("transport.max_actors", "8")]);
+    let bin = stand_in_binaries(dir.path(), 60, 1);
+    let run_local = |args: &[&str]| {
+        let out = grasp_tests::run_with_watchdog(
+            Command::new("bash")
+                .arg(repo_root().join("deploy/run_local.sh"))
+                .arg("--bin")
+                .arg(&bin)
+                .arg("--config")
+                .arg(&config)
+                .arg("--run-dir")
+                .arg(dir.path().join("run"))
+                .args(args),
+            Duration::from_secs(30),
+        );
+        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    // 5 actors fit the file's 8, not the 4 the setting gives.
+    let (code, stderr) = run_local(&["--actors", "5", "--set", "transport.max_actors=4"]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("transport.max_actors = 4"), "{stderr}");
+    let (code, stderr) = run_local(&["--actors", "2", "--steps-per-s", "100"]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("--steps-per-s paces replay actors: give --replay FILE too"), "{stderr}");
+    let (code, stderr) = run_local(&["--actors", "2", "--replay", "/no/such.rec"]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("--replay /no/such.rec: no such recording"), "{stderr}");
+    assert!(!dir.path().join("run/logs/learner.log").exists(), "nothing started: {stderr}");
+}
