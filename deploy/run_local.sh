@@ -41,7 +41,7 @@
 # grasp-tunnel (TLS: --tunnel-arg --tls-root-ca --tunnel-arg FILE ...).
 #
 # --set KEY=VALUE (repeatable) replaces a config value in the learner, the
-# actors and this script's own reads (`learner train --set`), recorded with
+# actors, the tunnel and this script's own reads (`learner train --set`), recorded with
 # the run. --record FILE has the first actor also append its fragments to
 # FILE (`actor run --record`; a restarted actor does not record again).
 # --replay FILE starts `actor replay --recording FILE` processes instead of
@@ -149,7 +149,7 @@ if [ $((first_actor + actors)) -gt "$max_actors" ]; then
 fi
 actor_ids=()
 for ((i = 0; i < actors; i++)); do actor_ids+=($((first_actor + i))); done
-tunnel_flags=("${tunnel_args[@]}")
+tunnel_flags=("${tunnel_args[@]}" "${sets[@]}")
 for e in "${listen[@]}"; do tunnel_flags+=(--listen "$e"); done
 for e in "${connect[@]}"; do tunnel_flags+=(--connect "$e"); done
 

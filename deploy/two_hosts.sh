@@ -7,10 +7,14 @@
 #   deploy/two_hosts.sh [--config FILE] [--iterations N] [--seed N] [--run-dir DIR] [--bin DIR]
 #                       [--timeout S] [--tunnel-arg ARG]... [--host-b-tunnel-arg ARG]... [--host-b-wait S]
 #                       [--fault kill-tunnel|link-down] [--host-b-config FILE] [--host-b-run-id ID]
+#                       [--host-b-actors N] [--replay FILE] [--set KEY=VALUE]...
 #
 # Host A (host-a) runs the learner, actor 0 and grasp-tunnel listening on its
-# veth address; host B (host-b) runs actor 1 and grasp-tunnel connecting to
-# A; each host through deploy/run_local.sh (--listen / --connect). Defaults:
+# veth address; host B (host-b) runs actor 1 (actors 1..N with
+# --host-b-actors N) and grasp-tunnel connecting to A; each host through
+# deploy/run_local.sh (--listen / --connect). --replay FILE makes every
+# actor an `actor replay` of FILE (docs/scale.md); --set KEY=VALUE goes to
+# both hosts' processes (run_local.sh --set). Defaults:
 # assets/config/fast.toml, 6 iterations, release binaries (built first),
 # a 600 s watchdog. --tunnel-arg ARG goes to both tunnels (TLS: the
 # --tls-* flags of grasp-tunnel; the endpoint is then tls/), unless
@@ -34,6 +38,8 @@
 #
 # Prints `key value` lines (the learner's exit status, both hosts', the
 # tunnels' reports as host_a_tunnel_* and host_b_tunnel_*: link = connected,
+# host_a_tunnel_cpu_percent and host_b_tunnel_cpu_percent: each tunnel's CPU
+# time in percent of one core while the learner's host ran,
 # no_shared_namespace or no_peer, refusal_cause, wake-ups; verify-run's
 # lines with --local-host host-a: batches per host, the remote batches'
 # latency from the actor's send to the learner's receive, policy lag) and
@@ -51,8 +57,8 @@ config="$repo/assets/config/fast.toml"
 run_dir="" iterations=6 seed="" bin=""
 timeout_s=600
 host_b_wait_s=60
-fault="" config_b="" run_id_b=""
-tunnel_args=() tunnel_args_b=()
+fault="" config_b="" run_id_b="" host_b_actors=1 replay=""
+tunnel_args=() tunnel_args_b=() sets=()
 grasp_own_flag() {
   [ $# -ge 2 ] || case "$1" in --timeout | --tunnel-arg | --host-b-* | --fault) grasp_bad_usage "$1 needs a value" ;; esac
   case "$1" in
@@ -60,6 +66,9 @@ grasp_own_flag() {
     --host-b-wait) grasp_positive_int "$1" "$2"; host_b_wait_s="$2"; grasp_used=2 ;;
     --host-b-config) config_b="$2"; grasp_used=2 ;;
     --host-b-run-id) run_id_b="$2"; grasp_used=2 ;;
+    --host-b-actors) grasp_positive_int "$1" "$2"; host_b_actors="$2"; grasp_used=2 ;;
+    --replay) replay="$2"; grasp_used=2 ;;
+    --set) sets+=(--set "$2"); grasp_used=2 ;;
     --fault)
       case "$2" in kill-tunnel | link-down) fault="$2" ;; *) grasp_bad_usage "--fault: kill-tunnel or link-down, not '$2'" ;; esac
       grasp_used=2
@@ -71,6 +80,7 @@ grasp_own_flag() {
 }
 grasp_parse_flags "--config --run-dir --iterations --seed --bin" "$@"
 grasp_check_flags
+grasp_config_sets=("${sets[@]}")
 
 # What this needs, named when missing: never a silent pass.
 missing=()
@@ -139,9 +149,10 @@ on_host() {
 
 host_b_dir="$run_dir/host-b"
 mkdir -p "$host_b_dir"
-common=(--bin "$bin" --actors 1)
-common_a=("${common[@]}" --config "$config" --run-id "$run_id")
-common_b=("${common[@]}" --config "${config_b:-$config}" --run-id "${run_id_b:-$run_id}")
+common=(--bin "$bin" "${sets[@]}")
+[ -n "$replay" ] && common+=(--replay "$replay")
+common_a=("${common[@]}" --actors 1 --config "$config" --run-id "$run_id")
+common_b=("${common[@]}" --actors "$host_b_actors" --config "${config_b:-$config}" --run-id "${run_id_b:-$run_id}")
 [ ${#tunnel_args_b[@]} -gt 0 ] || tunnel_args_b=("${tunnel_args[@]}")
 failures_early=()  # found before the run ended
 ready_a="$logs/tunnel.ready" ready_b="$host_b_dir/logs/tunnel.ready"
@@ -154,7 +165,7 @@ learner_flags=(--iterations "$iterations")
 endpoint="tcp/$addr_a:$port"
 case " ${tunnel_args[*]} " in *" --tls-root-ca "*) endpoint="tls/$addr_a:$port" ;; esac
 
-echo "$grasp_script: run $run_id: host-a ($ns_a, $addr_a: learner, actor 0, tunnel on $endpoint), host-b ($ns_b, $addr_b: actor 1, tunnel)" >&2
+echo "$grasp_script: run $run_id: host-a ($ns_a, $addr_a: learner, actor 0, tunnel on $endpoint), host-b ($ns_b, $addr_b: actors 1..$host_b_actors, tunnel)" >&2
 on_host "$ns_a" host-a "$logs/host-a.out" bash "$repo/deploy/run_local.sh" "${common_a[@]}" "${flags_a[@]}" "${learner_flags[@]}" \
   --run-dir "$run_dir" --first-actor 0 --listen "$endpoint"
 pid_a=$!
@@ -241,11 +252,39 @@ if [ -n "$fault" ]; then
   kill -TERM "$pid_a" 2>/dev/null || true
 fi
 
+# The tunnels' CPU: each one's clock ticks (user + system) and the seconds
+# it was seen running, sampled while the learner's host runs (their pids
+# are in their ready files). A restarted tunnel counts from its start.
+declare -A tunnel_pid=() tunnel_ticks=() tunnel_first_s=() tunnel_last_s=()
+sample_tunnels() {
+  local host file pid
+  for host in a b; do
+    file="$ready_a"
+    [ "$host" = b ] && file="$ready_b"
+    pid="$(sed -n 's/.*"pid": *\([0-9]*\).*/\1/p' "$file" 2>/dev/null || true)"
+    [ -n "$pid" ] && [ -d "/proc/$pid" ] || continue
+    if [ "${tunnel_pid[$host]:-}" != "$pid" ]; then
+      tunnel_pid[$host]="$pid"
+      tunnel_first_s[$host]="$SECONDS"
+    fi
+    tunnel_ticks[$host]="$(grasp_cpu_ticks "$pid")"
+    tunnel_last_s[$host]="$SECONDS"
+  done
+}
+
 # The watchdog: the learner's host must finish within --timeout.
 status_a=""
 for ((t = 0; t < timeout_s * 5; t++)); do
   grasp_alive "$pid_a" || break
+  sample_tunnels
   sleep 0.2
+done
+hz="$(getconf CLK_TCK)"
+for host in a b; do
+  if [ -n "${tunnel_pid[$host]:-}" ]; then
+    grasp_report "host_${host}_tunnel_cpu_percent" "$(awk -v t="${tunnel_ticks[$host]}" -v hz="$hz" \
+      -v s="$((tunnel_last_s[$host] - tunnel_first_s[$host]))" 'BEGIN { printf "%.1f", (s > 0 ? 100 * t / hz / s : 0) }')"
+  fi
 done
 if grasp_alive "$pid_a"; then
   echo "$grasp_script: watchdog: host-a still running after $timeout_s s" >&2
@@ -315,10 +354,13 @@ fi
 [ "${grasp_result[remote_batches]:-0}" = 0 ] || [ "${grasp_result[remote_hosts]:-}" = host-b ] ||
   failures+=("batches of other hosts than host-b: ${grasp_result[remote_hosts]:-}")
 [ "${grasp_result[unnamed_host_batches]:-1}" = 0 ] || failures+=("batches that name no host")
-[ "${grasp_result[remote_batches]:-0}" = 0 ] || [ "${grasp_result[remote_actor_ids]:-}" = 1 ] ||
-  failures+=("host-b's batches name actor(s) ${grasp_result[remote_actor_ids]:-none}, not 1")
-[ "${grasp_result[remote_batches]:-0}" = 0 ] || [ "${grasp_result[actor_hosts]:-}" = "0@host-a,1@host-b" ] ||
-  failures+=("the batches name ${grasp_result[actor_hosts]:-no actor}, not 0@host-a,1@host-b")
+# Host B's actors are 1..N; verify-run lists them sorted (ids as numbers, id@host as text).
+expected_ids="$(seq -s, 1 "$host_b_actors")"
+expected_hosts="$({ echo 0@host-a; for ((i = 1; i <= host_b_actors; i++)); do echo "$i@host-b"; done; } | LC_ALL=C sort | paste -sd,)"
+[ "${grasp_result[remote_batches]:-0}" = 0 ] || [ "${grasp_result[remote_actor_ids]:-}" = "$expected_ids" ] ||
+  failures+=("host-b's batches name actor(s) ${grasp_result[remote_actor_ids]:-none}, not $expected_ids")
+[ "${grasp_result[remote_batches]:-0}" = 0 ] || [ "${grasp_result[actor_hosts]:-}" = "$expected_hosts" ] ||
+  failures+=("the batches name ${grasp_result[actor_hosts]:-no actor}, not $expected_hosts")
 [ "${grasp_result[stop_reason]:-}" != "" ] || failures+=("no stop_reason: the run did not end")
 
 two_hosts_cleanup

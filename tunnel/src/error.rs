@@ -11,6 +11,9 @@ pub enum SettingsError {
     /// The config file did not load.
     #[error(transparent)]
     Config(#[from] ConfigLoadError),
+    /// A `--set KEY=VALUE` is refused by the config's rules.
+    #[error(transparent)]
+    Setting(#[from] grasp_protocol::config::OverrideError),
     /// `--run-id` is not a valid run id.
     #[error("--run-id: {0}")]
     RunId(#[from] RunIdError),

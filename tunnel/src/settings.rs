@@ -19,6 +19,11 @@ pub struct TunnelArgs {
     /// The run id (the same one the learner and actors were given).
     #[arg(long)]
     pub run_id: String,
+    /// `KEY=VALUE` (repeatable): replaces the config's value at the dotted
+    /// KEY by the TOML VALUE, as the learner's and actors' `--set` (they
+    /// must agree: the services' limits come from the config).
+    #[arg(long, value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// A zenoh endpoint to listen on (`tcp/10.0.0.1:7447`); repeatable.
     /// Without --listen and --connect: `tunnel.listen` of the config
     /// (loopback in the presets).
@@ -83,7 +88,8 @@ pub struct Settings {
 impl Settings {
     /// Loads the config and checks the flags against it.
     pub fn from_args(args: TunnelArgs) -> Result<Self, SettingsError> {
-        let config = Config::load(&args.config)?;
+        let config = Config::load(&args.config)?
+            .with_overrides(&grasp_protocol::config::Overrides { set: args.set, ..Default::default() })?;
         let run = RunId::new(&args.run_id)?;
         let (listen, connect) = if args.listen.is_empty() && args.connect.is_empty() {
             (config.tunnel.listen.clone(), Vec::new())
