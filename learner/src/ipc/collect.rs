@@ -1,6 +1,6 @@
-//! Collecting an iteration's batches: asked for, waited for, too old ones
-//! dropped and counted, each fragment marked as carrying on its actor's
-//! last one or not.
+//! Collecting an iteration's batches: asked for (again at once when every
+//! share came and more is needed), waited for, too old ones dropped and
+//! counted, each fragment marked as carrying on its actor's last one or not.
 
 use std::time::{Duration, Instant};
 
@@ -52,6 +52,12 @@ impl IpcSource {
                 break;
             }
             if self.collect_requested != Some(version) {
+                self.request_collect(version, min_steps - steps, false)?;
+            } else if !self.owed.is_empty() && self.owed.values().all(|n| *n == 0) {
+                // Every share asked for came and more is needed (a request
+                // to every actor asked for one batch each, see
+                // `request_collect`): ask for the rest now, from the actors
+                // known by now.
                 self.request_collect(version, min_steps - steps, false)?;
             } else if last_progress.elapsed() > retry_after {
                 tracing::warn!(

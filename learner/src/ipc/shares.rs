@@ -45,7 +45,8 @@ impl IpcSource {
     /// robin from `version`, so one actor is not always first; one message
     /// to every actor when their shares are equal), or the same
     /// share to every actor when some live actor has not delivered yet (it
-    /// may not see a message addressed to another) or `broadcast` is set;
+    /// may not see a message addressed to another) or `broadcast` is set
+    /// (one batch each while actors on other hosts may be uncounted);
     /// with a lag > 0: every actor, without end.
     pub(super) fn request_collect(
         &mut self,
@@ -75,7 +76,14 @@ impl IpcSource {
             let joined = self.port.joins() != self.joins_seen && self.port.tunnel_present();
             self.joins_seen = self.port.joins();
             if broadcast || live.is_empty() || newcomer || joined || !lapsed.is_empty() {
-                let each = batches.div_ceil(live.len().max(1) as u64);
+                // Actors on other hosts that this host has not heard from
+                // yet cannot be counted: a share of the whole over the
+                // known ones would ask each of them for all of it (32
+                // remote replay actors made 33 batches each, about 1,000
+                // too many, docs/scale.md). Then one batch each, and the
+                // rest once those came (`collect`), when they are known.
+                let uncounted = joined || !lapsed.is_empty();
+                let each = if uncounted { 1 } else { batches.div_ceil(live.len().max(1) as u64) };
                 self.port.send_collect(every, version, each).map_err(|e| send_error(self, e))?;
                 self.owed = live.iter().map(|&a| (a, each)).collect();
             } else if batches.is_multiple_of(live.len() as u64) {
