@@ -95,7 +95,8 @@ impl StepSource for Replay {
             // Due a period after the last one, or after now if it fell
             // behind (no burst to catch up).
             let period = Duration::from_secs_f64(self.fragment_period_s);
-            self.next_due = self.next_due.max(Instant::now() - period) + period;
+            let now = Instant::now();
+            self.next_due = self.next_due.max(now.checked_sub(period).unwrap_or(now)) + period;
         }
         Ok(filled)
     }

@@ -46,7 +46,8 @@ impl IpcSource {
     /// to every actor when their shares are equal), or the same
     /// share to every actor when some live actor has not delivered yet (it
     /// may not see a message addressed to another) or `broadcast` is set
-    /// (one batch each while actors on other hosts may be uncounted);
+    /// (one batch each while actors on other hosts may be uncounted: one
+    /// joined since the last request, or went silent);
     /// with a lag > 0: every actor, without end.
     pub(super) fn request_collect(
         &mut self,
@@ -83,7 +84,7 @@ impl IpcSource {
                 // too many, docs/scale.md). Then one batch each, and the
                 // rest once those came (`collect`), when they are known.
                 let uncounted = joined || !lapsed.is_empty();
-                let each = if uncounted { 1 } else { batches.div_ceil(live.len().max(1) as u64) };
+                let each = share_of_every_actor(batches, live.len(), uncounted);
                 self.port.send_collect(every, version, each).map_err(|e| send_error(self, e))?;
                 self.owed = live.iter().map(|&a| (a, each)).collect();
             } else if batches.is_multiple_of(live.len() as u64) {
@@ -139,6 +140,17 @@ impl IpcSource {
     }
 }
 
+/// What a request to every actor asks of each: `batches` over the `known`
+/// live actors, or one batch when a tunnel may bring actors not counted
+/// yet (the rest is asked for once those came).
+fn share_of_every_actor(batches: u64, known: usize, uncounted: bool) -> u64 {
+    if uncounted {
+        1
+    } else {
+        batches.div_ceil(known.max(1) as u64)
+    }
+}
+
 /// `batches` spread over `actors` from position `version % n` on: actor i
 /// of the rotation gets ⌈(batches − i) / n⌉ (only non-zero shares).
 fn round_robin(actors: &[u32], version: u64, batches: u64) -> Vec<(u32, u64)> {
@@ -151,4 +163,28 @@ fn round_robin(actors: &[u32], version: u64, batches: u64) -> Vec<(u32, u64)> {
         .map(|i| (actors[((offset + i) % n) as usize], (batches + n - 1 - i) / n))
         .filter(|(_, share)| *share > 0)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{round_robin, share_of_every_actor};
+
+    /// Regression: with actors behind a tunnel that the learner had not
+    /// heard from, a request to every actor asked each for the whole
+    /// iteration (33 batches of 32 remote replay actors: about 1,000 too
+    /// many, docs/scale.md); now one each while any may be uncounted.
+    #[test]
+    fn a_request_to_every_actor_asks_one_batch_while_actors_may_be_uncounted() {
+        assert_eq!(share_of_every_actor(33, 1, true), 1);
+        assert_eq!(share_of_every_actor(33, 1, false), 33, "every actor is known: one share of the whole");
+        assert_eq!(share_of_every_actor(33, 8, false), 5);
+        assert_eq!(share_of_every_actor(33, 0, false), 33, "no actor known yet and no tunnel");
+    }
+
+    #[test]
+    fn round_robin_spreads_the_batches_from_the_versions_position() {
+        assert_eq!(round_robin(&[4, 5, 6], 1, 4), vec![(5, 2), (6, 1), (4, 1)]);
+        assert_eq!(round_robin(&[4, 5, 6], 0, 2), vec![(4, 1), (5, 1)]);
+        assert!(round_robin(&[], 0, 2).is_empty());
+    }
 }
