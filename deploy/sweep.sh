@@ -6,7 +6,7 @@
 #
 #   deploy/sweep.sh [--out DIR] [--episodes N] [--seed N] [--knobs LIST]
 #                   [--friction LIST] [--joint-acceleration-limit LIST]
-#                   [--action-delay LIST] [--bin DIR]
+#                   [--action-delay LIST] [--arm MODEL] [--bin DIR]
 #
 # For each knob of --knobs (default friction,joint_acceleration_limit,
 # action_delay) and each of its series below, `actor sweep` runs N episodes
@@ -29,6 +29,8 @@
 #                    (the control knobs only; the knob's value replaces its
 #                    drawn range, the other two stay drawn)
 #
+# --arm MODEL (torque_servo or velocity) runs every series on that arm
+# model (`actor sweep --arm`, docs/simulation.md "The velocity-driven arm").
 # Defaults: --out runs/sweep-<time>; --bin DIR takes the actor and learner
 # binaries from DIR instead of building release ones.
 set -euo pipefail
@@ -36,7 +38,7 @@ repo="$(cd "$(dirname "$0")/.." && pwd)"
 grasp_script=sweep.sh
 # shellcheck source=deploy/lib.sh
 source "$repo/deploy/lib.sh"
-out="" episodes=200 seed=0 bin=""
+out="" episodes=200 seed=0 bin="" arm=""
 knobs="friction,joint_acceleration_limit,action_delay"
 declare -A values=(
   [friction]="0.1,0.15,0.2,0.25,0.3,0.4,0.5,0.7,0.9,1.0"
@@ -45,7 +47,7 @@ declare -A values=(
 )
 grasp_own_flag() {
   [ $# -ge 2 ] || case "$1" in
-    --out | --episodes | --knobs | --friction | --joint-acceleration-limit | --action-delay)
+    --out | --episodes | --knobs | --friction | --joint-acceleration-limit | --action-delay | --arm)
       grasp_bad_usage "$1 needs a value" ;;
   esac
   case "$1" in
@@ -55,6 +57,7 @@ grasp_own_flag() {
     --friction) values[friction]="$2"; grasp_used=2 ;;
     --joint-acceleration-limit) values[joint_acceleration_limit]="$2"; grasp_used=2 ;;
     --action-delay) values[action_delay]="$2"; grasp_used=2 ;;
+    --arm) arm="$2"; grasp_used=2 ;;
     *) return 1 ;;
   esac
 }
@@ -62,6 +65,7 @@ grasp_parse_flags "--seed --bin" "$@"
 grasp_positive_int --episodes "$episodes"
 [ -n "$seed" ] || seed=0
 grasp_non_negative_int --seed "$seed"
+case "$arm" in '' | torque_servo | velocity) ;; *) grasp_bad_usage "--arm: torque_servo or velocity, not '$arm'" ;; esac
 bin_dir="$(grasp_bin_dir "$repo" "$bin")"
 IFS=',' read -r -a knob_list <<<"$knobs"
 for knob in "${knob_list[@]}"; do
@@ -91,6 +95,7 @@ run_series() {
   local args=(sweep --config "$config" --policy "$policy" --label "$label"
     "--${knob//_/-}" "${values[$knob]}" --episodes "$episodes" --seed "$seed")
   [ -n "$flag" ] && args+=("$flag")
+  [ -n "$arm" ] && args+=(--arm "$arm")
   "$bin_dir/actor" "${args[@]}" >"$out/$knob/$label.jsonl" 2>"$out/$knob/$label.log"
 }
 

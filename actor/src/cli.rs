@@ -128,6 +128,10 @@ pub(crate) enum Command {
         /// As `actor eval --fixed-scene`.
         #[arg(long)]
         fixed_scene: bool,
+        /// Replaces `physics.arm`: `torque_servo` or `velocity` (the same
+        /// sweep on the other arm model).
+        #[arg(long, value_parser = ArmModel::from_name)]
+        arm: Option<ArmModel>,
     },
     /// Joins a training run as one actor: waits for the learner's weights,
     /// collects and publishes trajectory batches, runs the evaluations the

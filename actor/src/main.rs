@@ -293,6 +293,7 @@ fn run(command: Command) -> anyhow::Result<()> {
             episodes,
             seed,
             fixed_scene,
+            arm,
         } => {
             // clap's group lets exactly one through.
             let (knob, values) = match (friction, joint_acceleration_limit, action_delay) {
@@ -305,7 +306,9 @@ fn run(command: Command) -> anyhow::Result<()> {
                     )
                 }
             };
-            let config = load_config(&config_path)?;
+            let config = load_config(&config_path)?
+                .with_overrides(&Overrides { arm, ..Overrides::default() })
+                .map_err(|e| BadInput(e.to_string()))?;
             let config = if fixed_scene { config.at_fixed_scene() } else { config };
             let mut policy = make_policy(&policy, &config)?;
             let request = EvaluationRequest::first(SeedSet::study(seed), u64::from(episodes));

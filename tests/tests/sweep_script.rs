@@ -74,3 +74,14 @@ fn an_unknown_knob_is_refused_naming_the_known_ones_before_any_series_runs() {
     assert!(stderr.contains("gravity") && stderr.contains("joint_acceleration_limit"), "{stderr}");
     assert!(!out.exists(), "nothing may run before the knobs are checked");
 }
+
+#[test]
+fn an_unknown_arm_model_is_refused_naming_the_known_ones_before_any_series_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sweep");
+    let run = sweep_sh(&["--out", out.to_str().unwrap(), "--arm", "hydraulic"]);
+    assert_eq!(run.status.code(), Some(2), "{}", String::from_utf8_lossy(&run.stderr));
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(stderr.contains("--arm: torque_servo or velocity, not 'hydraulic'"), "{stderr}");
+    assert!(!out.exists(), "nothing may run before the arm model is checked");
+}
