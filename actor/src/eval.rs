@@ -72,6 +72,49 @@ impl EpisodeObserver for PeakGatherer {
     }
 }
 
+/// Gathers how far the tool point strays from the planned path: at every
+/// control step, the distance from the tool point to the path's point at
+/// the same s (`PlannedPath::s_of`), so both its height above or below the
+/// path and its distance from the path's plane count. The resolved-rate
+/// controller holds the tool on the path; what it cannot hold (servos that
+/// give way, contact pushing the arm) shows here.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PathErrorGatherer {
+    /// Control steps seen.
+    pub steps: u64,
+    /// Sum of the squared distances (m²).
+    pub sum_sq_m2: f64,
+    /// The largest distance (m).
+    pub max_m: f64,
+}
+
+impl PathErrorGatherer {
+    /// The root mean square of the distances (m); `None` before any step.
+    pub fn rms_m(&self) -> Option<f64> {
+        (self.steps > 0).then(|| (self.sum_sq_m2 / self.steps as f64).sqrt())
+    }
+
+    /// Adds one step's distance (m).
+    pub fn add(&mut self, distance_m: f64) {
+        self.steps += 1;
+        self.sum_sq_m2 += distance_m * distance_m;
+        self.max_m = self.max_m.max(distance_m);
+    }
+}
+
+impl EpisodeObserver for PathErrorGatherer {
+    fn episode_started(&mut self, _episode: u64, _seed: u64, _env: &Environment) -> std::io::Result<()> {
+        Ok(())
+    }
+
+    fn step(&mut self, _: u64, _: u64, env: &Environment, _: &StepOutcome, _: f64) -> std::io::Result<()> {
+        let tool = env.tool_point();
+        let path = env.path();
+        self.add((tool - path.point_at(path.s_of(&tool))).norm());
+        Ok(())
+    }
+}
+
 /// Runs `request`'s episodes of `policy` (episode i of the request starts
 /// from [`EvaluationRequest::episode_seed`]`(i)`), writing every step to
 /// `trace` if given, and returns their totals. Several actors can split one
@@ -119,4 +162,20 @@ pub fn evaluate_observed(
         }
     }
     Ok(totals)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PathErrorGatherer;
+
+    #[test]
+    fn the_path_error_is_the_root_mean_square_and_the_largest_distance() {
+        let mut g = PathErrorGatherer::default();
+        assert_eq!(g.rms_m(), None, "no step yet");
+        for d in [3e-4, 4e-4, 0.0, 0.0] {
+            g.add(d);
+        }
+        assert!((g.rms_m().unwrap() - 2.5e-4).abs() < 1e-12, "sqrt((9 + 16) / 4) * 1e-4");
+        assert_eq!((g.steps, g.max_m), (4, 4e-4));
+    }
 }

@@ -4,7 +4,9 @@
 //!   [--render FILE.gif]` prints one JSON object: episodes, successes, success_rate, mean_return, mean_length, the
 //!   sums they come from and how the episodes ended (`grasp_protocol::evaluation::EvaluationTotals`), and
 //!   `joint_peaks`: the largest joint speeds and accelerations of any physics step, beside the URDF's speed limits
-//!   (and, for `physics.arm = "velocity"`, the largest torques the motion needed and the steps past the effort limits);
+//!   (and, for `physics.arm = "velocity"`, the largest torques the motion needed and the steps past the effort limits),
+//!   and `tool_path`: how far the tool point strayed from the planned path (RMS and largest, m, over every control
+//!   step; `grasp_actor::eval::PathErrorGatherer`);
 //!   `--render` draws the episodes, one after another, as an animated GIF (`grasp_actor::render`).
 //! - `actor ceiling --config FILE --out VERDICTS.jsonl [--try-policy FILE]... [--judge FILE] [--tries N]` searches
 //!   each draw of the final evaluation for a controller that picks it and prints the ceiling and its table by
@@ -35,7 +37,7 @@ use clap::Parser;
 
 use grasp_actor::ceiling::{search, slices, CeilingError, NamedPolicy};
 use grasp_actor::env::{EnvError, Environment};
-use grasp_actor::eval::{evaluate_observed, EpisodeObserver, PeakGatherer};
+use grasp_actor::eval::{evaluate_observed, EpisodeObserver, PathErrorGatherer, PeakGatherer};
 use grasp_actor::policy::{LearnedPolicy, Policy, RandomPolicy, ScriptedPolicy, ZeroPolicy};
 use grasp_actor::recording::RecordingError;
 use grasp_actor::render::Recorder;
@@ -181,7 +183,8 @@ fn run(command: Command) -> anyhow::Result<()> {
             tracing::info!(episodes, seed, "evaluating");
             let request = EvaluationRequest::first(SeedSet::study(seed), u64::from(episodes));
             let mut peaks = PeakGatherer::default();
-            let mut observers: Vec<&mut dyn EpisodeObserver> = vec![&mut peaks];
+            let mut path_error = PathErrorGatherer::default();
+            let mut observers: Vec<&mut dyn EpisodeObserver> = vec![&mut peaks, &mut path_error];
             if let Some(w) = writer.as_mut() {
                 observers.push(w);
             }
@@ -203,6 +206,11 @@ fn run(command: Command) -> anyhow::Result<()> {
                 "torque_nm": peaks.peaks.torque_nm,
                 "steps_over_effort_limit": peaks.peaks.steps_over_effort_limit,
                 "effort_limits_nm": env.scene().motor_torque_limits_nm(),
+            });
+            json["tool_path"] = serde_json::json!({
+                "rms_m": path_error.rms_m(),
+                "max_m": path_error.max_m,
+                "control_steps": path_error.steps,
             });
             println!("{json}");
             Ok(())

@@ -93,3 +93,32 @@ fn the_torque_servos_report_no_needed_torques() {
     let env = Environment::new(&config).unwrap();
     assert_eq!(env.scene().needed_torques_nm(), None);
 }
+
+/// The scripted pick on the report's scene, through `evaluate_observed`
+/// with a [`PathErrorGatherer`]: (RMS, largest) distance of the tool point
+/// from the planned path (m).
+fn tool_path_error(config: &Config) -> (f64, f64) {
+    use grasp_actor::eval::{evaluate_observed, PathErrorGatherer};
+    use grasp_protocol::evaluation::EvaluationRequest;
+    use grasp_protocol::seeds::SeedSet;
+    let mut env = Environment::new(config).unwrap();
+    let mut policy = ScriptedPolicy::new(&config.scripted, config.physics.control_period_s);
+    let mut gatherer = PathErrorGatherer::default();
+    let request = EvaluationRequest::first(SeedSet::study(7), 2);
+    let totals = evaluate_observed(&mut env, &mut policy, &request, &mut [&mut gatherer]).unwrap();
+    assert_eq!(totals.successes(), 2, "the scripted pick succeeds on the report's scene");
+    assert!(gatherer.steps > 0);
+    (gatherer.rms_m().unwrap(), gatherer.max_m)
+}
+
+#[test]
+fn the_tool_stays_on_the_path_within_a_millimetre_and_closer_on_the_velocity_arm() {
+    // Measured at 42cbe03 (20 episodes, seed 7): RMS 0.127 mm on the
+    // servos, 0.053 mm on the velocity arm, which follows the commanded
+    // speeds exactly.
+    let servo = tool_path_error(&common::fast_config());
+    let exact = tool_path_error(&velocity(common::fast_config()));
+    assert!(servo.0 < 1e-3 && servo.1 < 2e-3, "servos: {servo:?}");
+    assert!(exact.0 < 1e-3 && exact.1 < 2e-3, "velocity arm: {exact:?}");
+    assert!(exact.0 < servo.0, "the velocity arm follows the path closer: {exact:?} against {servo:?}");
+}
