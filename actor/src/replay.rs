@@ -45,10 +45,42 @@ pub struct Replay {
     recording: Recording,
     /// The next step to push.
     cursor: usize,
-    /// Seconds per fragment at the chosen rate (0: as fast as it can).
-    fragment_period_s: f64,
+    /// When fragments are due.
+    pace: Pace,
+}
+
+/// When a replay's fragments are due at a chosen rate: a period after the
+/// last one was due, or at once if that has passed; one late fragment, then
+/// the pace again (no burst to catch up).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pace {
+    /// Time between fragments (zero: as fast as it can).
+    period: Duration,
     /// When the next fragment is due.
     next_due: Instant,
+}
+
+impl Pace {
+    /// Fragments of `steps_per_fragment` steps at `steps_per_s` (0: no pace), the first due at `now`.
+    pub fn new(steps_per_fragment: u64, steps_per_s: f64, now: Instant) -> Self {
+        let period = if steps_per_s > 0.0 {
+            Duration::from_secs_f64(steps_per_fragment as f64 / steps_per_s)
+        } else {
+            Duration::ZERO
+        };
+        Self { period, next_due: now }
+    }
+
+    /// A fragment was made at `now`: the next is due a period after the
+    /// last due time, or at `now` if that has passed.
+    pub fn fragment_made(&mut self, now: Instant) {
+        self.next_due = self.next_due.max(now.checked_sub(self.period).unwrap_or(now)) + self.period;
+    }
+
+    /// How long after `now` the next fragment is due (zero: now).
+    pub fn due_in(&self, now: Instant) -> Duration {
+        self.next_due.saturating_duration_since(now)
+    }
 }
 
 impl Replay {
@@ -58,9 +90,8 @@ impl Replay {
     pub fn new(config: &Config, actor_id: u32, recording: Recording, steps_per_s: f64) -> Self {
         let starts = &recording.episode_starts;
         let cursor = starts[actor_id as usize % starts.len()];
-        let fragment_period_s =
-            if steps_per_s > 0.0 { config.transport.transitions_per_batch as f64 / steps_per_s } else { 0.0 };
-        Self { actor_id, recording, cursor, fragment_period_s, next_due: Instant::now() }
+        let pace = Pace::new(config.transport.transitions_per_batch, steps_per_s, Instant::now());
+        Self { actor_id, recording, cursor, pace }
     }
 }
 
@@ -91,13 +122,7 @@ impl StepSource for Replay {
             filled.episodes += u64::from(s.end.episode().is_some());
             self.cursor = (self.cursor + 1) % steps.len();
         }
-        if self.fragment_period_s > 0.0 {
-            // Due a period after the last one, or after now if it fell
-            // behind (no burst to catch up).
-            let period = Duration::from_secs_f64(self.fragment_period_s);
-            let now = Instant::now();
-            self.next_due = self.next_due.max(now.checked_sub(period).unwrap_or(now)) + period;
-        }
+        self.pace.fragment_made(Instant::now());
         Ok(filled)
     }
 
@@ -131,7 +156,7 @@ impl StepSource for Replay {
     }
 
     fn next_fragment_in(&self) -> Duration {
-        self.next_due.saturating_duration_since(Instant::now())
+        self.pace.due_in(Instant::now())
     }
 }
 
@@ -158,4 +183,34 @@ pub fn replay(
     );
     let settings = ActorSettings { replayed: true, ..settings.clone() };
     run_with(config, &settings, Replay::new(config, settings.actor_id, recording, steps_per_s), started)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Duration, Instant, Pace};
+
+    #[test]
+    fn a_paced_replay_makes_a_fragment_a_period_apart_and_never_bursts_to_catch_up() {
+        let t0 = Instant::now();
+        // 256 steps at 2,560 steps/s: a fragment every 100 ms.
+        let mut pace = Pace::new(256, 2560.0, t0);
+        assert_eq!(pace.due_in(t0), Duration::ZERO, "the first is due at once");
+        pace.fragment_made(t0);
+        assert_eq!(pace.due_in(t0), Duration::from_millis(100));
+        assert_eq!(pace.due_in(t0 + Duration::from_millis(40)), Duration::from_millis(60));
+        // On time: the next a period after the last due time.
+        pace.fragment_made(t0 + Duration::from_millis(100));
+        assert_eq!(pace.due_in(t0 + Duration::from_millis(100)), Duration::from_millis(100));
+        // A second late: one fragment at once, then the pace again, not
+        // ten at once to catch up.
+        let late = t0 + Duration::from_millis(1200);
+        pace.fragment_made(late);
+        assert_eq!(pace.due_in(late), Duration::ZERO);
+        pace.fragment_made(late);
+        assert_eq!(pace.due_in(late), Duration::from_millis(100));
+        // Unpaced: always now.
+        let mut free = Pace::new(256, 0.0, t0);
+        free.fragment_made(t0);
+        assert_eq!(free.due_in(t0), Duration::ZERO);
+    }
 }
