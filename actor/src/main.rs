@@ -415,7 +415,7 @@ fn join_run(join: JoinArgs, seed: Option<u64>, overrides: Overrides) -> anyhow::
     let run = RunId::new(&run_id).map_err(|e| BadInput(e.to_string()))?;
     let host = host.map(|h| HostName::new(&h).map_err(|e| BadInput(format!("--host: {e}")))).transpose()?;
     let seed = seed.unwrap_or(config.training.actor_seed);
-    Ok((config, ActorSettings { run, actor_id, seed, host, replayed: false }))
+    Ok((config, ActorSettings { run, actor_id, seed, host }))
 }
 
 /// An actor's failure: bad input (exit 2) where a restart cannot mend it.

@@ -158,6 +158,10 @@ impl StepSource for Replay {
     fn next_fragment_in(&self) -> Duration {
         self.pace.due_in(Instant::now())
     }
+
+    fn replayed(&self) -> bool {
+        true
+    }
 }
 
 /// Runs a replay actor of `recording_path` until stop, a signal or the
@@ -181,8 +185,7 @@ pub fn replay(
         steps_per_s,
         "replaying"
     );
-    let settings = ActorSettings { replayed: true, ..settings.clone() };
-    run_with(config, &settings, Replay::new(config, settings.actor_id, recording, steps_per_s), started)
+    run_with(config, settings, Replay::new(config, settings.actor_id, recording, steps_per_s), started)
 }
 
 #[cfg(test)]

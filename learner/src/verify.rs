@@ -240,11 +240,9 @@ struct BatchTally {
     latencies_ms: Vec<f64>,
 }
 
-/// The `q` quantile of the sorted `values` (nearest rank), rounded to µs; `None` if empty.
+/// The `q` quantile of the sorted latencies (nearest rank, ms), rounded to µs; `None` if empty.
 fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
-    let last = sorted.len().checked_sub(1)?;
-    let rank = ((q * sorted.len() as f64).ceil() as usize).saturating_sub(1).min(last);
-    Some((sorted[rank] * 1e3).round() / 1e3)
+    grasp_protocol::sweep::nearest_rank(sorted, q).map(|ms| (ms * 1e3).round() / 1e3)
 }
 
 fn check_batches(path: &Path, history: &[IterationMetrics], config: &Config) -> Result<BatchTally, VerifyError> {

@@ -63,7 +63,7 @@ impl Spread {
         }
         let mut sorted = values.to_vec();
         sorted.sort_by(f64::total_cmp);
-        let rank = |q: f64| sorted[((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1];
+        let rank = |q: f64| nearest_rank(&sorted, q).expect("values is not empty");
         Some(Spread {
             mean: sorted.iter().sum::<f64>() / sorted.len() as f64,
             p10: rank(0.1),
@@ -71,6 +71,13 @@ impl Spread {
             p90: rank(0.9),
         })
     }
+}
+
+/// The `q` quantile (`0..=1`) of the ascending `sorted` by nearest rank:
+/// the value at rank ⌈q·n⌉ (at least the first); `None` when empty.
+pub fn nearest_rank(sorted: &[f64], q: f64) -> Option<f64> {
+    let n = sorted.len();
+    (n > 0).then(|| sorted[((q * n as f64).ceil() as usize).clamp(1, n) - 1])
 }
 
 /// One point of a sweep: one policy at one value of the knob (a JSON line of `actor sweep`).

@@ -64,9 +64,6 @@ pub struct ActorSettings {
     pub seed: u64,
     /// The host name its batches carry (`None`: this machine's).
     pub host: Option<HostName>,
-    /// Marks its batches as replayed from a recording
-    /// (`BatchHeader::replayed`): `actor replay` sets it.
-    pub replayed: bool,
 }
 
 /// Why the actor ended.
@@ -167,7 +164,7 @@ impl<S: StepSource> Actor<S> {
             Some(host) => ActorPort::connect_on(config, &settings.run, settings.actor_id, host)?,
             None => ActorPort::connect(config, &settings.run, settings.actor_id)?,
         };
-        if settings.replayed {
+        if source.replayed() {
             port.mark_replayed();
         }
         Ok(Self {
@@ -265,15 +262,10 @@ impl<S: StepSource> Actor<S> {
                 let due_in = self.source.next_fragment_in();
                 if due_in.is_zero() {
                     self.collect_fragment()?;
-                } else {
-                    // A replay at a chosen rate: asleep until its next
+                } else if self.sleep(due_in.min(IDLE_WAIT))? == Wake::TerminationRequest {
+                    // A replay at a chosen rate sleeps until its next
                     // fragment is due, awake for control messages.
-                    let start = Instant::now();
-                    let wake = self.port.wait(due_in.min(IDLE_WAIT))?;
-                    self.report.wait_s += start.elapsed().as_secs_f64();
-                    if wake == Wake::TerminationRequest {
-                        return Ok(self.end(RunEnd::Terminated));
-                    }
+                    return Ok(self.end(RunEnd::Terminated));
                 }
                 idle_since = Instant::now();
                 continue;
@@ -287,19 +279,24 @@ impl<S: StepSource> Actor<S> {
                 self.port.announce();
                 idle_since = Instant::now();
             }
-            let start = Instant::now();
-            let wake = self.port.wait(IDLE_WAIT)?;
-            self.report.wait_s += start.elapsed().as_secs_f64();
-            if wake == Wake::TerminationRequest {
+            if self.sleep(IDLE_WAIT)? == Wake::TerminationRequest {
                 return Ok(self.end(RunEnd::Terminated));
             }
         }
     }
 
+    /// Waits on the port for at most `timeout` (counted in `wait_s`).
+    fn sleep(&mut self, timeout: Duration) -> Result<Wake, ActorRunError> {
+        let start = Instant::now();
+        let wake = self.port.wait(timeout)?;
+        self.report.wait_s += start.elapsed().as_secs_f64();
+        Ok(wake)
+    }
+
     fn end(&mut self, end: RunEnd) -> ActorReport {
         self.report.end = end;
         self.report.weights_received = self.port.stats().weights_received;
-        let unservable: UnservableDraws = self.source.unservable_draws();
+        let unservable = self.source.unservable_draws();
         self.report.unservable_draws = unservable;
         tracing::info!(
             actor_id = self.id,

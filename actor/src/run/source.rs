@@ -54,6 +54,12 @@ pub trait StepSource {
         Duration::ZERO
     }
 
+    /// True if the steps come from a recording: the actor's batches then
+    /// say so (`BatchHeader::replayed`).
+    fn replayed(&self) -> bool {
+        false
+    }
+
     /// Drawn starts the arm could not serve (physics only).
     fn unservable_draws(&self) -> UnservableDraws {
         UnservableDraws::default()
