@@ -76,27 +76,29 @@ impl IpcSource {
             // which no node list shows before its first batch.
             let joined = self.port.joins() != self.joins_seen && self.port.tunnel_present();
             self.joins_seen = self.port.joins();
-            if broadcast || live.is_empty() || newcomer || joined || !lapsed.is_empty() {
-                // Actors on other hosts that this host has not heard from
-                // yet cannot be counted: a share of the whole over the
-                // known ones would ask each of them for all of it (32
-                // remote replay actors made 33 batches each, about 1,000
-                // too many, docs/scale.md). Then one batch each, and the
-                // rest once those came (`collect`), when they are known.
-                let uncounted = joined || !lapsed.is_empty();
-                let each = share_of_every_actor(batches, live.len(), uncounted);
-                self.port.send_collect(every, version, each).map_err(|e| send_error(self, e))?;
-                self.owed = live.iter().map(|&a| (a, each)).collect();
+            // One message to every actor, with what each owes: when some may
+            // not be counted (remote actors this host has not heard from:
+            // one batch each, the rest once those came, see `collect`; it
+            // does not cover a request made before they joined,
+            // docs/scale.md), or when every live actor owes the same (one
+            // message, not a burst of N in every actor's queue).
+            let every_share = if broadcast || live.is_empty() || newcomer || joined || !lapsed.is_empty() {
+                Some(share_of_every_actor(batches, live.len(), joined || !lapsed.is_empty()))
             } else if batches.is_multiple_of(live.len() as u64) {
-                // Every live actor owes the same: one message to all of
-                // them, not one each (a burst of N in every actor's queue).
-                let each = batches / live.len() as u64;
-                self.port.send_collect(every, version, each).map_err(|e| send_error(self, e))?;
-                self.owed = live.iter().map(|&a| (a, each)).collect();
+                Some(batches / live.len() as u64)
             } else {
-                for (actor, share) in round_robin(&live, version, batches) {
-                    self.port.send_collect(actor, version, share).map_err(|e| send_error(self, e))?;
-                    self.owed.insert(actor, share);
+                None
+            };
+            match every_share {
+                Some(each) => {
+                    self.port.send_collect(every, version, each).map_err(|e| send_error(self, e))?;
+                    self.owed = live.iter().map(|&a| (a, each)).collect();
+                }
+                None => {
+                    for (actor, share) in round_robin(&live, version, batches) {
+                        self.port.send_collect(actor, version, share).map_err(|e| send_error(self, e))?;
+                        self.owed.insert(actor, share);
+                    }
                 }
             }
         }
@@ -169,10 +171,11 @@ fn round_robin(actors: &[u32], version: u64, batches: u64) -> Vec<(u32, u64)> {
 mod tests {
     use super::{round_robin, share_of_every_actor};
 
-    /// Regression: with actors behind a tunnel that the learner had not
-    /// heard from, a request to every actor asked each for the whole
-    /// iteration (33 batches of 32 remote replay actors: about 1,000 too
-    /// many, docs/scale.md); now one each while any may be uncounted.
+    /// With actors behind a tunnel that the learner had not heard from, a
+    /// request to every actor asked each for the whole iteration (33
+    /// batches of 32 remote replay actors); now one each while any may be
+    /// uncounted. (A request made before they joined still over-asks:
+    /// docs/scale.md.)
     #[test]
     fn a_request_to_every_actor_asks_one_batch_while_actors_may_be_uncounted() {
         assert_eq!(share_of_every_actor(33, 1, true), 1);
