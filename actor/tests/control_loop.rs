@@ -6,7 +6,7 @@
 mod common;
 
 use grasp_actor::env::{Environment, StepOutcome};
-use grasp_protocol::config::{Config, ObservationPreset};
+use grasp_protocol::config::Config;
 
 /// Actions that change every step (m/s, rad/s), within the fast preset's limits.
 fn actions(steps: usize) -> Vec<[f64; 2]> {
@@ -106,7 +106,7 @@ fn noise_touches_only_measured_entries_leaves_the_physics_alone_and_follows_the_
     );
     let other = run(&noisy, 12, &given);
     assert_ne!(a[0].2, other[0].2);
-    let fields = ObservationPreset::Robust.fields();
+    let fields = base.observation.preset.fields();
     let mut noisy_entries = 0;
     for (k, (n, e)) in a.iter().zip(&exact).enumerate() {
         assert_eq!(n.1, e.1, "step {k}: noise moved the arm (only the policy's view may change)");

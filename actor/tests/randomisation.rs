@@ -90,8 +90,9 @@ fn draws_stay_in_their_ranges_and_reach_the_physics() {
     assert!(positive > 60 && negative > 60, "both directions are drawn: {positive} / {negative}");
 }
 
-/// The documented order (the observation table of docs/simulation.md): entry i of a
-/// `robust` observation is `ObservationPreset::Robust.fields()[i]`, and the
+/// The documented order (the observation table of docs/simulation.md): entry i of
+/// robust.toml's observation is its preset's `fields()[i]` (`robust`'s
+/// entries first), and the
 /// path's parameters and the cuboid's nominal size sit there, scaled as
 /// documented.
 #[test]
@@ -99,7 +100,8 @@ fn the_path_parameters_reach_the_observation_in_the_documented_order() {
     let config = robust();
     let o = &config.observation;
     let mut env = Environment::new(&config).unwrap();
-    let fields = ObservationPreset::Robust.fields();
+    let fields = config.observation.preset.fields();
+    assert_eq!(&fields[..ObservationPreset::Robust.dim()], ObservationPreset::Robust.fields());
     assert_eq!(env.observation().len(), fields.len());
     let index = |f: ObservationField| fields.iter().position(|g| *g == f).expect("robust has the field");
     for i in 0..20 {
@@ -187,8 +189,10 @@ fn a_hundred_thousand_drawn_starts_are_served_without_a_crash() {
     assert!(u.redraws <= STARTS / 100, "more than 1 % of robust.toml's draws are out of reach: {u:?}");
 }
 
-/// The value network's privileged entries are the draw's hidden physics,
-/// and no observation field of any preset is one of them.
+/// The value network's privileged entries are the draw's hidden physics
+/// and the hold timer; no observation field of any preset is the hidden
+/// physics, and only `robust_motion` (the lever that observes the hold)
+/// holds the timer.
 #[test]
 fn the_privileged_entries_are_the_draws_friction_and_mass_and_no_observation_holds_them() {
     let config = robust();
@@ -204,7 +208,8 @@ fn the_privileged_entries_are_the_draws_friction_and_mass_and_no_observation_hol
     assert_eq!(privileged, ["end_effector_friction", "desk_friction", "cuboid_mass_kg", "hold_progress"]);
     for preset in ObservationPreset::ALL {
         for field in preset.fields() {
-            assert!(!privileged.contains(&field.name()), "{preset:?} observes {}", field.name());
+            let allowed = preset == ObservationPreset::RobustMotion && *field == ObservationField::HoldProgress;
+            assert!(allowed || !privileged.contains(&field.name()), "{preset:?} observes {}", field.name());
         }
     }
 }

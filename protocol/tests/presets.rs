@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use grasp_protocol::config::Config;
+use grasp_protocol::config::{Config, ObservationPreset};
 
 fn preset(name: &str) -> Config {
     Config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config").join(name)).unwrap()
@@ -12,7 +12,9 @@ fn preset(name: &str) -> Config {
 
 /// robust_rtde.toml is robust.toml with the robot's control loop drawn
 /// (the delay, the observation noise, speedj's acceleration bound), and
-/// nothing else.
+/// nothing else but the observation preset: `robust`, which its committed
+/// policy was trained on, where robust.toml has since observed the arm's
+/// motion and the hold timer (`robust_motion`).
 #[test]
 fn robust_rtde_is_robust_with_the_control_loop_drawn_and_nothing_else() {
     let robust = preset("robust.toml");
@@ -29,5 +31,8 @@ fn robust_rtde_is_robust_with_the_control_loop_drawn_and_nothing_else() {
     r.action_delay_s = base.action_delay_s;
     r.observation_noise_std = base.observation_noise_std;
     r.joint_acceleration_limit_rad_s2 = base.joint_acceleration_limit_rad_s2;
+    assert_eq!(rtde.observation.preset, ObservationPreset::Robust, "robust_rtde.toml's policy observes `robust`");
+    assert_eq!(robust.observation.preset, ObservationPreset::RobustMotion);
+    rtde.observation.preset = robust.observation.preset;
     assert_eq!(rtde, robust, "robust_rtde.toml differs from robust.toml beyond the control loop's ranges");
 }

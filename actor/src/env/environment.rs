@@ -442,10 +442,18 @@ impl Environment {
     /// timer's progress toward `reward.stable_hold_s`. Never part of
     /// [`Self::observation`].
     pub fn privileged(&self) -> [f32; PRIVILEGED_DIM] {
-        let hold = self.reward.stable_hold_s;
-        let progress = if hold > 0.0 { (self.stable_for_s / hold).min(1.0) } else { 0.0 };
         let draw = self.draw();
-        [draw.end_effector_friction, draw.desk_friction, draw.cuboid_mass_kg, progress].map(|v| v as f32)
+        [draw.end_effector_friction, draw.desk_friction, draw.cuboid_mass_kg, self.hold_progress()].map(|v| v as f32)
+    }
+
+    /// Time the cuboid has been held horizontal and still / `reward.stable_hold_s`, at most 1.
+    fn hold_progress(&self) -> f64 {
+        let hold = self.reward.stable_hold_s;
+        if hold > 0.0 {
+            (self.stable_for_s / hold).min(1.0)
+        } else {
+            0.0
+        }
     }
 
     /// The definitions applied to the current state.
@@ -501,6 +509,7 @@ impl Environment {
             end_effector: &m.end_effector,
             cuboid: &m.cuboid,
             contacts: m.contacts,
+            hold_progress: self.hold_progress(),
         };
         observe(&self.config.observation, &inputs, &mut self.observation);
         self.noise.apply(&self.config.observation, &mut self.observation);

@@ -31,6 +31,8 @@ pub struct ObservationInputs<'a> {
     pub cuboid: &'a BodyState,
     /// The cuboid's contacts.
     pub contacts: ContactFlags,
+    /// Time the cuboid has been held horizontal and still / `reward.stable_hold_s` (at most 1).
+    pub hold_progress: f64,
 }
 
 /// Writes the observation of `config.preset` into `out` (zeros beyond its
@@ -99,5 +101,13 @@ fn value(field: ObservationField, c: &ObservationConfig, inputs: &ObservationInp
         F::PathVertexOffsetY => (inputs.draw.path.vertex_m[1] - inputs.nominal_vertex.y) / c.offset_scale_m,
         F::CuboidSide => inputs.draw.cuboid_size_m[0] / c.offset_scale_m,
         F::CuboidLength => inputs.draw.cuboid_size_m[2] / c.offset_scale_m,
+        F::ToolSpeed => {
+            let v = inputs.end_effector.velocity_at(inputs.tool_point);
+            inputs.path.direction() * inputs.path.axis().dot(&v) / c.velocity_scale_m_s
+        }
+        F::EeAngularSpeed => {
+            inputs.path.turn_axis().dot(&inputs.end_effector.angular_velocity_rad_s) / c.angular_velocity_scale_rad_s
+        }
+        F::HoldProgress => inputs.hold_progress,
     }
 }

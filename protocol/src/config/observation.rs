@@ -6,7 +6,7 @@ use super::error::InvalidValue;
 use super::validate::{positive, Validate};
 
 /// The largest observation any preset has; fixed-size message layouts use it.
-pub const MAX_OBSERVATION_DIM: usize = 24;
+pub const MAX_OBSERVATION_DIM: usize = 32;
 
 /// The action's size: (v_y, ω).
 pub const ACTION_DIM: usize = 2;
@@ -102,6 +102,12 @@ observation_fields! {
     CuboidSide => "cuboid_side", "the cuboid's nominal side / `offset_scale_m`";
     /// The cuboid's nominal length.
     CuboidLength => "cuboid_length", "the cuboid's nominal length / `offset_scale_m`";
+    /// The tool point's speed along the path's axis.
+    ToolSpeed => "tool_speed", "the tool point's velocity along the path's axis toward its end / `velocity_scale_m_s` (the arm's own motion, from its joint speeds)";
+    /// The end effector's angular speed about the path's turn axis.
+    EeAngularSpeed => "ee_angular_speed", "the end effector's angular velocity about the path's turn axis / `angular_velocity_scale_rad_s` (the arm's own motion)";
+    /// The hold timer's progress.
+    HoldProgress => "hold_progress", "time the cuboid has been held horizontal and still / `reward.stable_hold_s`, at most 1 (0 at a start): the work cell's own success timer";
 }
 
 impl ObservationField {
@@ -121,6 +127,7 @@ impl ObservationField {
                 | Self::PathVertexOffsetY
                 | Self::CuboidSide
                 | Self::CuboidLength
+                | Self::HoldProgress
         )
     }
 }
@@ -136,6 +143,10 @@ pub enum ObservationPreset {
     /// `full` and what a work cell knows of each episode's scene: the path's
     /// parameters and the cuboid's nominal size (not friction, not mass).
     Robust,
+    /// `robust` and the arm's own motion (the tool's speed along the path,
+    /// the end effector's turn rate) and the hold timer's progress: what the
+    /// robot's controller knows of its own state.
+    RobustMotion,
 }
 
 const REPORT_FIELDS: &[ObservationField] = &[ObservationField::ToolY];
@@ -197,9 +208,17 @@ const fn concat<const N: usize>(a: &[ObservationField], b: &[ObservationField]) 
 const ROBUST_FIELDS: &[ObservationField] =
     &concat::<{ FULL_FIELDS.len() + SCENE_FIELDS.len() }>(FULL_FIELDS, SCENE_FIELDS);
 
+/// What `robust_motion` adds to `robust`: the arm's own motion and the hold timer.
+const MOTION_FIELDS: &[ObservationField] =
+    &[ObservationField::ToolSpeed, ObservationField::EeAngularSpeed, ObservationField::HoldProgress];
+
+/// `robust_motion`: `robust`, then the arm's motion and the hold timer.
+const ROBUST_MOTION_FIELDS: &[ObservationField] =
+    &concat::<{ ROBUST_FIELDS.len() + MOTION_FIELDS.len() }>(ROBUST_FIELDS, MOTION_FIELDS);
+
 impl ObservationPreset {
     /// Every preset.
-    pub const ALL: [ObservationPreset; 3] = [Self::Report, Self::Full, Self::Robust];
+    pub const ALL: [ObservationPreset; 4] = [Self::Report, Self::Full, Self::Robust, Self::RobustMotion];
 
     /// The preset's entries, in order: entry i of the observation vector is
     /// `fields()[i]`.
@@ -208,6 +227,7 @@ impl ObservationPreset {
             Self::Report => REPORT_FIELDS,
             Self::Full => FULL_FIELDS,
             Self::Robust => ROBUST_FIELDS,
+            Self::RobustMotion => ROBUST_MOTION_FIELDS,
         }
     }
 
@@ -227,6 +247,7 @@ impl ObservationPreset {
             Self::Report => "report",
             Self::Full => "full",
             Self::Robust => "robust",
+            Self::RobustMotion => "robust_motion",
         }
     }
 }

@@ -78,10 +78,11 @@ mod tests {
     /// This build's fingerprints, pinned by hand: a change of layout,
     /// dimension or [`PROTOCOL_VERSION`] fails here until the pin is
     /// updated, so none goes unnoticed.
-    const PINNED: [(ObservationPreset, u64); 3] = [
-        (ObservationPreset::Report, 0x038c_8ced_2ede_11ca),
-        (ObservationPreset::Full, 0x2088_3741_8d70_f775),
-        (ObservationPreset::Robust, 0x32a1_d21a_dffe_a19a),
+    const PINNED: [(ObservationPreset, u64); 4] = [
+        (ObservationPreset::Report, 0xe6ba_1d35_0d7b_ccef),
+        (ObservationPreset::Full, 0xaac0_4672_989f_cc1c),
+        (ObservationPreset::Robust, 0x9e11_9817_d003_97df),
+        (ObservationPreset::RobustMotion, 0xc503_fe17_3a0a_0020),
     ];
 
     #[test]
@@ -108,7 +109,7 @@ mod tests {
         // Every byte of a message is a named field: nothing uninitialised
         // crosses the process boundary.
         assert_eq!(size_of::<Transition>(), 4 * (MAX_OBSERVATION_DIM + ACTION_DIM + 2) + 4 + 4 * PRIVILEGED_DIM);
-        assert_eq!(size_of::<Transition>(), 132);
+        assert_eq!(size_of::<Transition>(), 164);
         assert_eq!(size_of::<EpisodeStats>(), 24);
         assert_eq!(
             size_of::<BatchHeader>(),
