@@ -35,6 +35,7 @@ declare -A group_lines=(
   [remote]="remote_batch_latency_ms_p50 remote_batches_per_s"
   [tunnel]="tunnel_idle_cpu_percent"
   [replay]="replay_samples_per_s_8_actors replay_samples_per_s_32_actors replay_samples_per_s_128_actors learner_update_bound_samples_per_s"
+  [peer]="env_steps_to_target peer_sb3_env_steps_to_target"
   [scale]="train_env_steps_per_s_1_actor train_env_steps_per_s_3_actors ppo_update_ms_1024_samples_1_threads ppo_update_ms_1024_samples_2_threads ppo_update_ms_4096_samples_1_threads ppo_update_ms_4096_samples_2_threads ppo_update_ms_16384_samples_1_threads ppo_update_ms_16384_samples_2_threads"
 )
 declare -A group_bins=(
@@ -46,9 +47,10 @@ declare -A group_bins=(
   [remote]="actor learner grasp-tunnel"
   [tunnel]="grasp-tunnel"
   [replay]="actor learner"
+  [peer]="actor learner"
   [scale]="actor learner"
 )
-group_order=(sim velocity_arm ppo ipc train remote tunnel replay scale)
+group_order=(sim velocity_arm ppo ipc train remote tunnel replay peer scale)
 group_command() {
   local short_flag=()
   [ "$short" = 1 ] && short_flag=(--short)
@@ -61,6 +63,7 @@ group_command() {
     remote) remote_bench ;;
     tunnel) tunnel_idle_bench ;;
     replay) replay_bench ;;
+    peer) peer_bench ;;
     scale)
       train_bench 1 train_env_steps_per_s_1_actor
       train_bench 3 train_env_steps_per_s_3_actors
@@ -199,6 +202,69 @@ replay_bench() {
   done
   printf '{"name": "learner_update_bound_samples_per_s", "value": %s, "unit": "samples/s"}\n' \
     "$(sed -n 's/.*"update_bound_samples_per_s": \([0-9.]*\).*/\1/p' <<<"$line")"
+  rm -rf "$dir"
+}
+
+# peer_bench: env_steps_to_target, our PPO's env steps to the fast preset's
+# target (deploy/run_local.sh, 2 actors, as `learner verify-run` reports the
+# run), and peer_sb3_env_steps_to_target, Stable-Baselines3's PPO on the same
+# task, target and evaluation seeds (deploy/peer/sb3_ppo.py on grasp_env, the
+# fast preset's hyper-parameters where SB3 has them): each the median over
+# training seeds 1, 2, 3. A seed that did not reach the target counts as
+# never reaching it; when the median one did not, the line's value is the
+# env steps its whole run took and "reached" is false. Every seed's run
+# (wall time to the target, final evaluation on the held-out seeds) goes to
+# stderr and, as JSON, into the line's "runs". --short: seed 1, 2 iterations
+# each (the target is not reached). SB3 and PyTorch come from
+# deploy/peer/sb3.sh (about 2.4 GB the first time); one that cannot be
+# installed, or a failed run, fails the benchmark (exit 1).
+peer_bench() {
+  local dir seeds=(1 2 3) iter_flag=() short_flag=() profile=release site s status=0 key value
+  local -A got=()
+  [ "$short" = 1 ] && { seeds=(1); iter_flag=(--iterations 2); short_flag=(--short); }
+  [ "$(basename "$bin")" = debug ] && profile=dev
+  dir="$(mktemp -d)"
+  if ! site="$(deploy/python.sh --unpacked --profile "$profile"):$(deploy/peer/sb3.sh)"; then
+    echo "bench.sh: peer: cannot build grasp_env or install Stable-Baselines3 (deploy/python.sh or deploy/peer/sb3.sh above says why)" >&2
+    exit 1
+  fi
+  for s in "${seeds[@]}"; do
+    deploy/run_local.sh --bin "$bin" --actors 2 --config assets/config/fast.toml --seed "$s" "${iter_flag[@]}" \
+      --run-dir "$dir/run$s" >/dev/null 2>"$dir/run_local.err" || status=$?
+    [ "$status" = 0 ] && { "$bin/learner" verify-run --config assets/config/fast.toml --run-dir "$dir/run$s" \
+      >"$dir/verify$s.out" 2>>"$dir/run_local.err" || status=$?; }
+    [ "$status" = 0 ] || { echo "bench.sh: peer: our run of seed $s failed with status $status (kept in $dir):"; cat "$dir/run_local.err"; } >&2
+    [ "$status" = 0 ] || exit 1
+    got=()
+    while read -r key value; do got[$key]="$value"; done <"$dir/verify$s.out"
+    printf '{"seed": %s, "reached": %s, "env_steps": %s, "time_to_target_s": %s, "wall_iterations_s": %s, "final_eval_success": %s}\n' \
+      "$s" "$([ "${got[stop_reason]}" = '"target_reached"' ] && echo true || echo false)" "${got[env_steps]}" \
+      "${got[time_to_target_s]}" "${got[iteration_s]}" "${got[final_eval_success_rate]}" >>"$dir/ours.jsonl"
+    PYTHONPATH="$site" python3 -S deploy/peer/sb3_ppo.py --config assets/config/fast.toml --seed "$s" "${short_flag[@]}" \
+      >>"$dir/sb3.jsonl" 2>"$dir/sb3.err" || {
+      { echo "bench.sh: peer: deploy/peer/sb3_ppo.py seed $s failed (kept in $dir):"; cat "$dir/sb3.err"; } >&2
+      exit 1
+    }
+  done
+  python3 -S - "$dir/ours.jsonl" "$dir/sb3.jsonl" <<'PY'
+import json, sys
+def line(name, runs, steps, reached):
+    # Not reached counts as never: sorted after every seed that did.
+    ranked = sorted(runs, key=lambda r: (not reached(r), steps(r)))
+    mid = ranked[len(ranked) // 2]
+    print(json.dumps({"name": name, "value": steps(mid), "unit": "env steps", "reached": reached(mid),
+                      "median_of_seeds": [r["seed"] for r in runs], "runs": runs}))
+    for r in runs:
+        print(f"peer bench ({name}): {json.dumps(r)}", file=sys.stderr)
+ours = [json.loads(l) for l in open(sys.argv[1])]
+sb3 = [json.loads(l) for l in open(sys.argv[2])]
+line("env_steps_to_target", ours, lambda r: r["env_steps"], lambda r: r["reached"])
+for r in sb3:
+    r.pop("hyper_parameters", None)
+line("peer_sb3_env_steps_to_target", sb3,
+     lambda r: r["env_steps_to_target"] if r["env_steps_to_target"] is not None else r["env_steps"],
+     lambda r: r["env_steps_to_target"] is not None)
+PY
   rm -rf "$dir"
 }
 

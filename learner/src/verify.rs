@@ -67,6 +67,9 @@ pub struct RunCheck {
     pub finished: bool,
     /// Why the run stopped (`summary.json`), if it ended.
     pub stop_reason: Option<StopReason>,
+    /// Wall-clock time until an evaluation first reached the target (s,
+    /// `summary.json`); null if none did or the run has not ended.
+    pub time_to_target_s: Option<f64>,
     /// The final evaluation's success rate (`summary.json`), if it ran.
     pub final_eval_success_rate: Option<f64>,
     /// Times the run was resumed (`run.json`).
@@ -177,6 +180,7 @@ pub fn verify_run(run_dir: &Path, config: &Config) -> Result<RunCheck, VerifyErr
         newest_checkpoint,
         finished,
         stop_reason: summary.as_ref().map(|s| s.stop_reason),
+        time_to_target_s: summary.as_ref().and_then(|s| s.time_to_target_s),
         final_eval_success_rate: summary.as_ref().and_then(|s| s.final_eval).map(|e| e.success_rate()),
         resumes: record.as_ref().map_or(0, |r| r.resumes.len() as u64),
         iterations_redone_max: record.iter().flat_map(|r| &r.resumes).map(|r| r.iterations_redone).max().unwrap_or(0),
