@@ -59,42 +59,41 @@ fn robust_motion_is_robust_then_the_arms_motion_and_the_hold_timer() {
 /// speed sampled at a step's end is not the step's mean there).
 #[test]
 fn the_motion_entries_agree_with_the_observed_travel_and_turn() {
-    for (arm, tolerance) in [(ArmModel::Velocity, 0.005)] {
-        let mut config = robust(ObservationPreset::RobustMotion);
-        config.physics.arm = arm;
-        let o = config.observation.clone();
-        let dt = config.physics.control_period_s;
-        let mut env = Environment::new(&config).unwrap();
-        let at = |obs: &[f32], f| f64::from(obs[index(f)]);
-        for i in 0..4 {
-            let first = env.reset(SeedSet::study(13).episode_seed(i)).to_vec();
-            assert_eq!(first[index(ObservationField::ToolSpeed)], 0.0, "{arm:?} episode {i}: the arm starts at rest");
-            assert_eq!(first[index(ObservationField::EeAngularSpeed)], 0.0, "{arm:?} episode {i}: at rest");
-            let mut seen = vec![first];
-            for _ in 0..12 {
-                env.step([0.05, 1.0]);
-                seen.push(env.observation().to_vec());
-            }
-            let span_s = 10.0 * dt;
-            let moved = |f| (at(&seen[12], f) - at(&seen[2], f)) / span_s;
-            let mean = |f| seen[3..=12].iter().map(|obs| at(obs, f)).sum::<f64>() / 10.0;
-            let travel_m_s = moved(ObservationField::ToolY) * o.y_scale_m;
-            let turn_rad_s = moved(ObservationField::EeAngle) * o.angle_scale_rad;
-            let speed_m_s = mean(ObservationField::ToolSpeed) * o.velocity_scale_m_s;
-            let rate_rad_s = mean(ObservationField::EeAngularSpeed) * o.angular_velocity_scale_rad_s;
-            assert!(
-                (travel_m_s - speed_m_s).abs() <= tolerance * travel_m_s.abs(),
-                "{arm:?} episode {i}: the tool travelled {travel_m_s} m/s, tool_speed says {speed_m_s} m/s"
-            );
-            assert!(
-                (turn_rad_s - rate_rad_s).abs() <= tolerance * turn_rad_s.abs(),
-                "{arm:?} episode {i}: the collar turned {turn_rad_s} rad/s, ee_angular_speed says {rate_rad_s} rad/s"
-            );
-            assert!(
-                travel_m_s > 0.02 && turn_rad_s > 0.3,
-                "{arm:?} episode {i}: the arm moved ({travel_m_s} m/s, {turn_rad_s} rad/s)"
-            );
+    let (arm, tolerance) = (ArmModel::Velocity, 0.005);
+    let mut config = robust(ObservationPreset::RobustMotion);
+    config.physics.arm = arm;
+    let o = config.observation.clone();
+    let dt = config.physics.control_period_s;
+    let mut env = Environment::new(&config).unwrap();
+    let at = |obs: &[f32], f| f64::from(obs[index(f)]);
+    for i in 0..4 {
+        let first = env.reset(SeedSet::study(13).episode_seed(i)).to_vec();
+        assert_eq!(first[index(ObservationField::ToolSpeed)], 0.0, "{arm:?} episode {i}: the arm starts at rest");
+        assert_eq!(first[index(ObservationField::EeAngularSpeed)], 0.0, "{arm:?} episode {i}: at rest");
+        let mut seen = vec![first];
+        for _ in 0..12 {
+            env.step([0.05, 1.0]);
+            seen.push(env.observation().to_vec());
         }
+        let span_s = 10.0 * dt;
+        let moved = |f| (at(&seen[12], f) - at(&seen[2], f)) / span_s;
+        let mean = |f| seen[3..=12].iter().map(|obs| at(obs, f)).sum::<f64>() / 10.0;
+        let travel_m_s = moved(ObservationField::ToolY) * o.y_scale_m;
+        let turn_rad_s = moved(ObservationField::EeAngle) * o.angle_scale_rad;
+        let speed_m_s = mean(ObservationField::ToolSpeed) * o.velocity_scale_m_s;
+        let rate_rad_s = mean(ObservationField::EeAngularSpeed) * o.angular_velocity_scale_rad_s;
+        assert!(
+            (travel_m_s - speed_m_s).abs() <= tolerance * travel_m_s.abs(),
+            "{arm:?} episode {i}: the tool travelled {travel_m_s} m/s, tool_speed says {speed_m_s} m/s"
+        );
+        assert!(
+            (turn_rad_s - rate_rad_s).abs() <= tolerance * turn_rad_s.abs(),
+            "{arm:?} episode {i}: the collar turned {turn_rad_s} rad/s, ee_angular_speed says {rate_rad_s} rad/s"
+        );
+        assert!(
+            travel_m_s > 0.02 && turn_rad_s > 0.3,
+            "{arm:?} episode {i}: the arm moved ({travel_m_s} m/s, {turn_rad_s} rad/s)"
+        );
     }
 }
 

@@ -103,6 +103,7 @@ def main():
         fail(f"--iterations {args.iterations}: give at least 1")
 
     import numpy as np
+    import stable_baselines3
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -220,7 +221,7 @@ def main():
                 "final_eval_success": successes / training["final_eval_episodes"],
                 "final_eval_episodes": training["final_eval_episodes"],
                 "hyper_parameters": {k: [v if not callable(v) else repr(v), key] for k, (v, key) in mapping.items()},
-                "versions": {"stable_baselines3": __import__("stable_baselines3").__version__, "torch": torch.__version__, "numpy": np.__version__},
+                "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__, "numpy": np.__version__},
             }
         )
     )
