@@ -46,6 +46,7 @@ pub fn with_friction(config: &Config, friction: f64) -> Config {
     scene.end_effector_friction = friction;
     if let Some(r) = config.randomisation.as_mut() {
         r.end_effector_friction = [friction, friction];
+        r.training_end_effector_friction = [friction, friction];
     }
     config
 }

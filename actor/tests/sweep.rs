@@ -111,6 +111,8 @@ fn the_fixed_scene_of_the_robust_preset_is_the_reports_scene() {
         // The start noise of [episode] stays.
         assert!(d.cuboid_offset_m.iter().all(|o| o.abs() <= config.episode.cuboid_position_noise_m));
     }
+    // Training on the fixed scene draws it too (its training range collapses).
+    assert_eq!(fixed.for_training(), fixed);
     // A preset without [randomisation] is its own fixed scene.
     assert_eq!(common::fast_config().at_fixed_scene(), common::fast_config());
 }

@@ -425,3 +425,23 @@ fn a_drawn_acceleration_bound_from_zero_is_refused_naming_the_fix() {
         .replace("joint_acceleration_limit_rad_s2 = [0.0, 0.0]", "joint_acceleration_limit_rad_s2 = [10.0, 40.0]");
     load_variant(dir.path(), &text).unwrap();
 }
+
+/// `randomisation.training_end_effector_friction`: a range like the judged
+/// one, refused naming the key; a config without it is refused naming it.
+#[test]
+fn a_bad_training_friction_range_is_refused_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let robust =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/robust.toml")).unwrap();
+    let line = robust
+        .lines()
+        .find(|l| l.starts_with("training_end_effector_friction = "))
+        .expect("robust.toml sets the training range");
+    for (bad, why) in [("[1.2, 0.2]", "lo <= hi"), ("[0.2, 2.5]", "within [0, 2]")] {
+        let text = robust.replace(line, &format!("training_end_effector_friction = {bad}"));
+        let err = load_variant(dir.path(), &text).unwrap_err().to_string();
+        assert!(err.contains("randomisation.training_end_effector_friction") && err.contains(why), "{bad}: {err}");
+    }
+    let err = load_variant(dir.path(), &robust.replace(&format!("{line}\n"), "")).unwrap_err().to_string();
+    assert!(err.contains("training_end_effector_friction"), "a missing key is named: {err}");
+}

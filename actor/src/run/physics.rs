@@ -6,8 +6,10 @@
 //! Sampling: noise from a ChaCha8 stream seeded by (seed, actor id);
 //! training episode i of actor a starts from episode i of
 //! `SeedSet::training(seed, a)` (`grasp_protocol::seeds`: never an
-//! evaluation's seed). With `--record FILE` every fragment is also appended
-//! to a recording ([`crate::recording`]) that `actor replay` plays back.
+//! evaluation's seed) and draws from the training ranges
+//! (`Config::for_training`), evaluations from the judged ones. With
+//! `--record FILE` every fragment is also appended to a recording
+//! ([`crate::recording`]) that `actor replay` plays back.
 
 use grasp_protocol::config::{Config, ACTION_DIM, MAX_OBSERVATION_DIM};
 use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest, EvaluationTotals};
@@ -51,7 +53,10 @@ impl Physics {
         seed: u64,
         record: Option<RecordingWriter>,
     ) -> Result<Self, ActorRunError> {
-        let mut env = Environment::new(config)?;
+        // Training episodes draw the training ranges
+        // (`randomisation.training_end_effector_friction`); evaluations, in
+        // `eval_env`, the judged ones.
+        let mut env = Environment::new(&config.for_training())?;
         let training_seeds = SeedSet::training(seed, actor_id);
         env.reset(training_seeds.episode_seed(0));
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -202,5 +207,59 @@ impl StepSource for Physics {
             unservable.fixed_scene_fallbacks += u.fixed_scene_fallbacks;
         }
         unservable
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use grasp_protocol::config::Config;
+    use grasp_protocol::seeds::SeedSet;
+
+    use super::Physics;
+
+    /// robust.toml with training and judged collar friction apart:
+    /// training [1.5, 1.6], judged [0.2, 0.3].
+    fn apart() -> Config {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/robust.toml");
+        let mut config = Config::load(&path).expect("robust.toml loads");
+        let r = config.randomisation.as_mut().expect("robust.toml has [randomisation]");
+        r.end_effector_friction = [0.2, 0.3];
+        r.training_end_effector_friction = [1.5, 1.6];
+        config
+    }
+
+    #[test]
+    fn training_episodes_draw_the_training_range_and_evaluations_the_judged_one() {
+        let mut physics = Physics::new(&apart(), 0, 7, None).expect("the source builds");
+        for i in 0..20 {
+            physics.env.reset(physics.training_seeds.episode_seed(i));
+            let mu = physics.env.draw().end_effector_friction;
+            assert!((1.5..=1.6).contains(&mu), "training episode {i} drew the collar's μ {mu}");
+            // The critic's privileged friction is the one the episode runs with.
+            assert_eq!(physics.env.privileged()[0], mu as f32, "training episode {i}");
+        }
+        let seeds = SeedSet::study(0);
+        let eval = physics.eval_env().expect("the evaluation environment builds");
+        for i in 0..20 {
+            eval.reset(seeds.episode_seed(i));
+            let mu = eval.draw().end_effector_friction;
+            assert!((0.2..=0.3).contains(&mu), "evaluation episode {i} drew the collar's μ {mu}");
+        }
+    }
+
+    #[test]
+    fn equal_ranges_draw_the_same_scenes_in_training_and_evaluation() {
+        let mut config = apart();
+        let r = config.randomisation.as_mut().expect("robust.toml has [randomisation]");
+        r.training_end_effector_friction = r.end_effector_friction;
+        let mut physics = Physics::new(&config, 0, 7, None).expect("the source builds");
+        let seed = SeedSet::study(0).episode_seed(3);
+        physics.env.reset(seed);
+        let trained = physics.env.draw().clone();
+        let eval = physics.eval_env().expect("the evaluation environment builds");
+        eval.reset(seed);
+        assert_eq!(eval.draw(), &trained, "one seed, one scene, whichever environment draws it");
     }
 }

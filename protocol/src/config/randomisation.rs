@@ -41,8 +41,16 @@ pub enum PathDirections {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RandomisationConfig {
-    /// Friction coefficient of the cuboid–end-effector pair.
+    /// Friction coefficient of the cuboid–end-effector pair: what
+    /// evaluations (and `actor eval`, `sweep`, `ceiling`) draw.
     pub end_effector_friction: [f64; 2],
+    /// The same pair's range for training episodes only (`actor run`'s
+    /// collection; [`Config::for_training`](super::Config::for_training)):
+    /// wider than `end_effector_friction`, the judged range's ends lie
+    /// inside what the policy practised on; equal to it, training draws what
+    /// it is judged on. Friction alone has such a range: it changes no
+    /// geometry the actor checks against the robot.
+    pub training_end_effector_friction: [f64; 2],
     /// Friction coefficient of the cuboid–desk pair.
     pub desk_friction: [f64; 2],
     /// Edge of the cuboid's square cross-section (m).
@@ -108,6 +116,7 @@ fn range(p: &str, key: &str, r: [f64; 2], min: f64, max: f64) -> Result<(), Inva
 impl Validate for RandomisationConfig {
     fn validate(&self, p: &str) -> Result<(), InvalidValue> {
         range(p, "end_effector_friction", self.end_effector_friction, 0.0, 2.0)?;
+        range(p, "training_end_effector_friction", self.training_end_effector_friction, 0.0, 2.0)?;
         range(p, "desk_friction", self.desk_friction, 0.0, 2.0)?;
         range(p, "cuboid_side_m", self.cuboid_side_m, 0.005, 0.5)?;
         range(p, "cuboid_length_m", self.cuboid_length_m, 0.05, 2.0)?;
@@ -166,6 +175,7 @@ impl super::Config {
         if let Some(r) = config.randomisation.as_mut() {
             let fixed = |v: f64| [v, v];
             r.end_effector_friction = fixed(s.end_effector_friction.min(s.cuboid_friction));
+            r.training_end_effector_friction = r.end_effector_friction;
             r.desk_friction = fixed(s.desk_friction.min(s.cuboid_friction));
             r.cuboid_side_m = fixed(s.cuboid_size_m[0]);
             r.cuboid_length_m = fixed(s.cuboid_size_m[2]);
@@ -175,6 +185,21 @@ impl super::Config {
             r.start_yaw_deg = fixed(0.0);
             r.path_curvature_per_m = fixed(self.path.a_per_m);
             r.path_directions = PathDirections::Positive;
+        }
+        config
+    }
+
+    /// This config as training episodes draw it: `[randomisation]`'s
+    /// cuboid–end-effector friction from `training_end_effector_friction`
+    /// instead of the judged `end_effector_friction`, every other key as it
+    /// is; a config without `[randomisation]` is returned as it is. Only
+    /// `actor run`'s training environment is built from it: evaluations,
+    /// the final evaluation, `actor eval`, `sweep` and `ceiling` draw the
+    /// judged ranges.
+    pub fn for_training(&self) -> super::Config {
+        let mut config = self.clone();
+        if let Some(r) = config.randomisation.as_mut() {
+            r.end_effector_friction = r.training_end_effector_friction;
         }
         config
     }
