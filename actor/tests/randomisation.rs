@@ -91,38 +91,54 @@ fn draws_stay_in_their_ranges_and_reach_the_physics() {
 }
 
 /// The documented order (the observation table of docs/simulation.md): entry i of
-/// robust.toml's observation is its preset's `fields()[i]` (`robust`'s
-/// entries first), and the
-/// path's parameters and the cuboid's nominal size sit there, scaled as
-/// documented.
+/// an observation is its preset's `fields()[i]` (`full`'s sixteen first),
+/// and the path's parameters and the cuboid's nominal size sit there,
+/// scaled as documented, in every preset that observes the scene
+/// (robust.toml's among them); `robust_mirrored` leaves the direction out.
 #[test]
 fn the_path_parameters_reach_the_observation_in_the_documented_order() {
-    let config = robust();
-    let o = &config.observation;
-    let mut env = Environment::new(&config).unwrap();
-    let fields = config.observation.preset.fields();
-    assert_eq!(&fields[..ObservationPreset::Robust.dim()], ObservationPreset::Robust.fields());
-    assert_eq!(env.observation().len(), fields.len());
-    let index = |f: ObservationField| fields.iter().position(|g| *g == f).expect("robust has the field");
-    for i in 0..20 {
-        let obs = env.reset(SeedSet::study(3).episode_seed(i)).to_vec();
-        let d = env.draw();
-        let expect = [
-            (ObservationField::PathCurvature, d.path.curvature_per_m),
-            (ObservationField::PathDirection, d.path.direction),
-            (ObservationField::PathYaw, d.path.yaw_rad / o.angle_scale_rad),
-            (ObservationField::PathVertexOffsetX, (d.path.vertex_m[0] - config.path.plane_x_m) / o.offset_scale_m),
-            (ObservationField::PathVertexOffsetY, (d.path.vertex_m[1] - config.path.vertex_y_m()) / o.offset_scale_m),
-            (ObservationField::CuboidSide, d.cuboid_size_m[0] / o.offset_scale_m),
-            (ObservationField::CuboidLength, d.cuboid_size_m[2] / o.offset_scale_m),
-        ];
-        for (field, value) in expect {
-            let got = f64::from(obs[index(field)]);
-            assert!((got - value).abs() < 1e-6, "episode {i}: {} is {got}, the draw gives {value}", field.name());
+    let scene_presets = [ObservationPreset::Robust, ObservationPreset::RobustMotion, ObservationPreset::RobustMirrored];
+    assert!(scene_presets.contains(&robust().observation.preset), "robust.toml observes the scene");
+    for preset in scene_presets {
+        let mut config = robust();
+        config.observation.preset = preset;
+        let o = &config.observation;
+        let mut env = Environment::new(&config).unwrap();
+        let fields = preset.fields();
+        assert_eq!(&fields[..ObservationPreset::Full.dim()], ObservationPreset::Full.fields(), "{preset:?}");
+        let kept: Vec<ObservationField> =
+            ObservationPreset::Robust.fields().iter().copied().filter(|f| fields.contains(f)).collect();
+        assert_eq!(&fields[..kept.len()], kept.as_slice(), "{preset:?}: robust's entries first");
+        assert_eq!(fields.contains(&ObservationField::PathDirection), !preset.mirrors_direction(), "{preset:?}");
+        assert_eq!(env.observation().len(), fields.len());
+        let index = |f: ObservationField| fields.iter().position(|g| *g == f);
+        for i in 0..20 {
+            let obs = env.reset(SeedSet::study(3).episode_seed(i)).to_vec();
+            let d = env.draw();
+            let expect = [
+                (ObservationField::PathCurvature, d.path.curvature_per_m),
+                (ObservationField::PathDirection, d.path.direction),
+                (ObservationField::PathYaw, d.path.yaw_rad / o.angle_scale_rad),
+                (ObservationField::PathVertexOffsetX, (d.path.vertex_m[0] - config.path.plane_x_m) / o.offset_scale_m),
+                (
+                    ObservationField::PathVertexOffsetY,
+                    (d.path.vertex_m[1] - config.path.vertex_y_m()) / o.offset_scale_m,
+                ),
+                (ObservationField::CuboidSide, d.cuboid_size_m[0] / o.offset_scale_m),
+                (ObservationField::CuboidLength, d.cuboid_size_m[2] / o.offset_scale_m),
+            ];
+            for (field, value) in expect {
+                let Some(k) = index(field) else { continue };
+                let got = f64::from(obs[k]);
+                assert!(
+                    (got - value).abs() < 1e-6,
+                    "{preset:?} episode {i}: {} is {got}, the draw gives {value}",
+                    field.name()
+                );
+            }
+            // The documented order: the scene's entries follow full's sixteen.
+            assert_eq!(index(ObservationField::PathCurvature), Some(ObservationPreset::Full.dim()));
         }
-        // The documented order: the scene's entries follow full's sixteen.
-        assert_eq!(index(ObservationField::PathCurvature), ObservationPreset::Full.dim());
-        assert_eq!(&fields[..ObservationPreset::Full.dim()], ObservationPreset::Full.fields());
     }
 }
 
@@ -208,7 +224,8 @@ fn the_privileged_entries_are_the_draws_friction_and_mass_and_no_observation_hol
     assert_eq!(privileged, ["end_effector_friction", "desk_friction", "cuboid_mass_kg", "hold_progress"]);
     for preset in ObservationPreset::ALL {
         for field in preset.fields() {
-            let allowed = preset == ObservationPreset::RobustMotion && *field == ObservationField::HoldProgress;
+            let allowed = matches!(preset, ObservationPreset::RobustMotion | ObservationPreset::RobustMirrored)
+                && *field == ObservationField::HoldProgress;
             assert!(allowed || !privileged.contains(&field.name()), "{preset:?} observes {}", field.name());
         }
     }

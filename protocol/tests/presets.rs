@@ -14,7 +14,8 @@ fn preset(name: &str) -> Config {
 /// (the delay, the observation noise, speedj's acceleration bound), and
 /// nothing else but the observation preset: `robust`, which its committed
 /// policy was trained on, where robust.toml has since observed the arm's
-/// motion and the hold timer (`robust_motion`).
+/// motion and the hold timer with the path's direction mirrored out
+/// (`robust_mirrored`).
 #[test]
 fn robust_rtde_is_robust_with_the_control_loop_drawn_and_nothing_else() {
     let robust = preset("robust.toml");
@@ -32,7 +33,7 @@ fn robust_rtde_is_robust_with_the_control_loop_drawn_and_nothing_else() {
     r.observation_noise_std = base.observation_noise_std;
     r.joint_acceleration_limit_rad_s2 = base.joint_acceleration_limit_rad_s2;
     assert_eq!(rtde.observation.preset, ObservationPreset::Robust, "robust_rtde.toml's policy observes `robust`");
-    assert_eq!(robust.observation.preset, ObservationPreset::RobustMotion);
+    assert_eq!(robust.observation.preset, ObservationPreset::RobustMirrored);
     rtde.observation.preset = robust.observation.preset;
     assert_eq!(rtde, robust, "robust_rtde.toml differs from robust.toml beyond the control loop's ranges");
 }

@@ -45,8 +45,11 @@ pub fn observe(
     *out = [0.0; MAX_OBSERVATION_DIM];
     let relative = Relative::of(inputs);
     let fields = config.preset.fields();
+    // robust_mirrored: a scene and its mirror image give the same entries.
+    let mirror = if config.preset.mirrors_direction() { inputs.path.direction() } else { 1.0 };
     for (o, field) in out.iter_mut().zip(fields) {
-        *o = value(*field, config, inputs, &relative) as f32;
+        let sign = if field.is_direction_odd() { mirror } else { 1.0 };
+        *o = (sign * value(*field, config, inputs, &relative)) as f32;
     }
     fields.len()
 }

@@ -130,6 +130,26 @@ impl ObservationField {
                 | Self::HoldProgress
         )
     }
+
+    /// Whether the entry changes sign in a scene's mirror image (the path
+    /// run toward −s instead of +s, everything else reflected through the
+    /// plane across the path's axis at its vertex): the components of the
+    /// cuboid's offset, axis and relative velocity along the end effector's
+    /// y (at the start, the path's axis), and of its relative angular
+    /// velocity (a pseudovector) about the end effector's x and z. The
+    /// entries along the path (`tool_y`, `ee_angle`, `tool_speed`,
+    /// `ee_angular_speed`) are given with the direction already, like the
+    /// action. `robust_mirrored` multiplies these by the path's direction.
+    pub const fn is_direction_odd(self) -> bool {
+        matches!(
+            self,
+            Self::CuboidOffsetY
+                | Self::CuboidAxisY
+                | Self::CuboidRelVelocityY
+                | Self::CuboidRelAngularVelocityX
+                | Self::CuboidRelAngularVelocityZ
+        )
+    }
 }
 
 /// Which observation vector the environment produces.
@@ -147,6 +167,15 @@ pub enum ObservationPreset {
     /// the end effector's turn rate) and the hold timer's progress: what the
     /// robot's controller knows of its own state.
     RobustMotion,
+    /// `robust_motion` with the path's direction mirrored out: every
+    /// [`ObservationField::is_direction_odd`] entry is multiplied by the
+    /// path's direction and `path_direction` is left out, so that a scene
+    /// and its mirror image (the path toward −s) look the same to the
+    /// policy, as its action already is: it cannot learn a good side and a
+    /// bad one. What still tells the sides apart is the arm's own
+    /// asymmetry (where the scene is relative to its base: `path_yaw`, the
+    /// vertex offsets).
+    RobustMirrored,
 }
 
 const REPORT_FIELDS: &[ObservationField] = &[ObservationField::ToolY];
@@ -216,9 +245,31 @@ const MOTION_FIELDS: &[ObservationField] =
 const ROBUST_MOTION_FIELDS: &[ObservationField] =
     &concat::<{ ROBUST_FIELDS.len() + MOTION_FIELDS.len() }>(ROBUST_FIELDS, MOTION_FIELDS);
 
+/// `robust_motion`'s fields but `path_direction`, in its order.
+const fn without_direction<const N: usize>(fields: &[ObservationField]) -> [ObservationField; N] {
+    let mut out = [ObservationField::ToolY; N];
+    let (mut i, mut k) = (0, 0);
+    while i < fields.len() {
+        if !matches!(fields[i], ObservationField::PathDirection) {
+            assert!(k < N, "N must be the fields' count without path_direction");
+            out[k] = fields[i];
+            k += 1;
+        }
+        i += 1;
+    }
+    assert!(k == N, "N must be the fields' count without path_direction");
+    out
+}
+
+/// `robust_mirrored`: `robust_motion` without `path_direction` (the
+/// direction-odd entries mirrored by the environment).
+const ROBUST_MIRRORED_FIELDS: &[ObservationField] =
+    &without_direction::<{ ROBUST_MOTION_FIELDS.len() - 1 }>(ROBUST_MOTION_FIELDS);
+
 impl ObservationPreset {
     /// Every preset.
-    pub const ALL: [ObservationPreset; 4] = [Self::Report, Self::Full, Self::Robust, Self::RobustMotion];
+    pub const ALL: [ObservationPreset; 5] =
+        [Self::Report, Self::Full, Self::Robust, Self::RobustMotion, Self::RobustMirrored];
 
     /// The preset's entries, in order: entry i of the observation vector is
     /// `fields()[i]`.
@@ -228,6 +279,7 @@ impl ObservationPreset {
             Self::Full => FULL_FIELDS,
             Self::Robust => ROBUST_FIELDS,
             Self::RobustMotion => ROBUST_MOTION_FIELDS,
+            Self::RobustMirrored => ROBUST_MIRRORED_FIELDS,
         }
     }
 
@@ -248,7 +300,15 @@ impl ObservationPreset {
             Self::Full => "full",
             Self::Robust => "robust",
             Self::RobustMotion => "robust_motion",
+            Self::RobustMirrored => "robust_mirrored",
         }
+    }
+
+    /// Whether the environment multiplies the
+    /// [`ObservationField::is_direction_odd`] entries by the path's
+    /// direction (`robust_mirrored`).
+    pub const fn mirrors_direction(self) -> bool {
+        matches!(self, Self::RobustMirrored)
     }
 }
 
