@@ -245,7 +245,8 @@ const MOTION_FIELDS: &[ObservationField] =
 const ROBUST_MOTION_FIELDS: &[ObservationField] =
     &concat::<{ ROBUST_FIELDS.len() + MOTION_FIELDS.len() }>(ROBUST_FIELDS, MOTION_FIELDS);
 
-/// `robust_motion`'s fields but `path_direction`, in its order.
+/// `fields` without `path_direction`, in their order (`N`: how many are left,
+/// checked at compile time).
 const fn without_direction<const N: usize>(fields: &[ObservationField]) -> [ObservationField; N] {
     let mut out = [ObservationField::ToolY; N];
     let (mut i, mut k) = (0, 0);
