@@ -426,22 +426,39 @@ fn a_drawn_acceleration_bound_from_zero_is_refused_naming_the_fix() {
     load_variant(dir.path(), &text).unwrap();
 }
 
+/// robust.toml with `[randomisation]`'s `key` set to each of `bads`, each
+/// refused naming the key and its reason; and without the key, refused
+/// naming it.
+fn a_randomisation_key_is_refused_naming_it(key: &str, bads: &[(&str, &str)]) {
+    let dir = tempfile::tempdir().unwrap();
+    let robust =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/robust.toml")).unwrap();
+    let line = robust.lines().find(|l| l.starts_with(&format!("{key} = "))).expect("robust.toml sets the key");
+    for (bad, why) in bads {
+        let text = robust.replace(line, &format!("{key} = {bad}"));
+        let err = load_variant(dir.path(), &text).unwrap_err().to_string();
+        assert!(err.contains(&format!("randomisation.{key}")) && err.contains(why), "{bad}: {err}");
+    }
+    let err = load_variant(dir.path(), &robust.replace(&format!("{line}\n"), "")).unwrap_err().to_string();
+    assert!(err.contains(key), "a missing key is named: {err}");
+}
+
 /// `randomisation.training_end_effector_friction`: a range like the judged
 /// one, refused naming the key; a config without it is refused naming it.
 #[test]
 fn a_bad_training_friction_range_is_refused_naming_the_key() {
-    let dir = tempfile::tempdir().unwrap();
-    let robust =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/robust.toml")).unwrap();
-    let line = robust
-        .lines()
-        .find(|l| l.starts_with("training_end_effector_friction = "))
-        .expect("robust.toml sets the training range");
-    for (bad, why) in [("[1.2, 0.2]", "lo <= hi"), ("[0.2, 2.5]", "within [0, 2]")] {
-        let text = robust.replace(line, &format!("training_end_effector_friction = {bad}"));
-        let err = load_variant(dir.path(), &text).unwrap_err().to_string();
-        assert!(err.contains("randomisation.training_end_effector_friction") && err.contains(why), "{bad}: {err}");
-    }
-    let err = load_variant(dir.path(), &robust.replace(&format!("{line}\n"), "")).unwrap_err().to_string();
-    assert!(err.contains("training_end_effector_friction"), "a missing key is named: {err}");
+    a_randomisation_key_is_refused_naming_it(
+        "training_end_effector_friction",
+        &[("[1.2, 0.2]", "lo <= hi"), ("[0.2, 2.5]", "within [0, 2]")],
+    );
+}
+
+/// `randomisation.training_nominal_scene_share`: a share outside [0, 1]
+/// is refused naming the key; a config without it is refused naming it.
+#[test]
+fn a_bad_nominal_scene_share_is_refused_naming_the_key() {
+    a_randomisation_key_is_refused_naming_it(
+        "training_nominal_scene_share",
+        &[("-0.1", "must be in [0, 1]"), ("1.5", "must be in [0, 1]"), ("nan", "must be in [0, 1]")],
+    );
 }

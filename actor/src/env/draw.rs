@@ -119,10 +119,55 @@ fn drawn_path(config: &Config, r: &RandomisationConfig, c: &PathChoice) -> Plann
     PlannedPath::drawn(vertex, c.yaw_rad, c.curvature_per_m, c.direction, r.path_travel_m)
 }
 
+/// The nominal scene's geometry in the drawn scenes' terms: `[scene]`'s
+/// cuboid on its spot, unturned, under `[path]`'s parabola run toward +s
+/// (what [`Config::at_fixed_scene`] collapses the ranges to).
+fn nominal_geometry(config: &Config) -> ([f64; 3], f64, PathChoice) {
+    let s = &config.scene;
+    let length = s.cuboid_size_m[2];
+    let choice = PathChoice {
+        offset_m: [0.0, 0.0],
+        length_m: length,
+        yaw_rad: 0.0,
+        curvature_per_m: config.path.a_per_m,
+        direction: 1.0,
+    };
+    ([s.cuboid_size_m[0], s.cuboid_size_m[0], length], s.cuboid_mass_kg, choice)
+}
+
+/// The drawn scene's geometry: the cuboid's size and mass and the path,
+/// drawn from `r` in the order they always were.
+fn drawn_geometry(r: &RandomisationConfig, rng: &mut ChaCha8Rng) -> ([f64; 3], f64, PathChoice) {
+    let side = uniform(rng, r.cuboid_side_m);
+    let length = uniform(rng, r.cuboid_length_m);
+    let mass = uniform(rng, r.cuboid_mass_kg);
+    let x = uniform(rng, r.start_offset_x_m);
+    let y = uniform(rng, r.start_offset_y_m);
+    let yaw = uniform(rng, r.start_yaw_deg).to_radians();
+    let a = uniform(rng, r.path_curvature_per_m);
+    let direction = match r.path_directions {
+        PathDirections::Positive => 1.0,
+        PathDirections::Negative => -1.0,
+        PathDirections::Either => {
+            if rng.random_bool(0.5) {
+                1.0
+            } else {
+                -1.0
+            }
+        }
+    };
+    let choice = PathChoice { offset_m: [x, y], length_m: length, yaw_rad: yaw, curvature_per_m: a, direction };
+    ([side, side, length], mass, choice)
+}
+
 /// Draws episode values from `rng` (seeded from the episode seed). Without
 /// `[randomisation]` this is the fixed scene with its start noise, drawn
 /// exactly as it always was (the same three draws in the same order).
-pub fn draw(config: &Config, rng: &mut ChaCha8Rng) -> Drawn {
+/// With it, a share `nominal_scene_share` of the draws (training's
+/// `randomisation.training_nominal_scene_share`; 0 for evaluations, which
+/// then draw exactly what they drew before the share existed) keep the two
+/// frictions and the control loop drawn but stand at the nominal geometry.
+pub fn draw(config: &Config, nominal_scene_share: f64, rng: &mut ChaCha8Rng) -> Drawn {
     let s = &config.scene;
     let (path, ee, desk, size, mass, randomised) = match &config.randomisation {
         None => (
@@ -136,27 +181,10 @@ pub fn draw(config: &Config, rng: &mut ChaCha8Rng) -> Drawn {
         Some(r) => {
             let ee = uniform(rng, r.end_effector_friction);
             let desk = uniform(rng, r.desk_friction);
-            let side = uniform(rng, r.cuboid_side_m);
-            let length = uniform(rng, r.cuboid_length_m);
-            let mass = uniform(rng, r.cuboid_mass_kg);
-            let x = uniform(rng, r.start_offset_x_m);
-            let y = uniform(rng, r.start_offset_y_m);
-            let yaw = uniform(rng, r.start_yaw_deg).to_radians();
-            let a = uniform(rng, r.path_curvature_per_m);
-            let d = match r.path_directions {
-                PathDirections::Positive => 1.0,
-                PathDirections::Negative => -1.0,
-                PathDirections::Either => {
-                    if rng.random_bool(0.5) {
-                        1.0
-                    } else {
-                        -1.0
-                    }
-                }
-            };
-            let choice =
-                PathChoice { offset_m: [x, y], length_m: length, yaw_rad: yaw, curvature_per_m: a, direction: d };
-            (drawn_path(config, r, &choice), ee, desk, [side, side, length], mass, true)
+            // Drawn only when there is a share, so that evaluations' streams stay as they were.
+            let at_nominal = nominal_scene_share > 0.0 && rng.random::<f64>() < nominal_scene_share;
+            let (size, mass, choice) = if at_nominal { nominal_geometry(config) } else { drawn_geometry(r, rng) };
+            (drawn_path(config, r, &choice), ee, desk, size, mass, true)
         }
     };
     // The start noise: the cuboid stands a little off the planned spot.

@@ -114,6 +114,10 @@ pub struct Environment {
     /// `config` without `[randomisation]`: the fixed scene an episode falls
     /// back to when no draw of its seed is reachable.
     fixed_scene: Config,
+    /// The share of episodes drawn at the nominal geometry: 0, or
+    /// `randomisation.training_nominal_scene_share` in a training
+    /// environment ([`Environment::for_training`]).
+    nominal_scene_share: f64,
     /// Draws the arm could not serve, over this environment's life.
     unservable: UnservableDraws,
     /// Actions given and not yet in effect (`control.action_delay_s`).
@@ -173,7 +177,7 @@ impl Environment {
         let controller = ResolvedRateController::new(&robot, &config.control, fixed, template.base_pose);
         let scene = Scene::from_template(&template);
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let drawn = draw(config, &mut rng);
+        let drawn = draw(config, 0.0, &mut rng);
         let mut env = Self {
             config: config.clone(),
             template,
@@ -199,6 +203,7 @@ impl Environment {
             servo_reference_rad: start_q_rad,
             joint_limits_rad: limits,
             fixed_scene,
+            nominal_scene_share: 0.0,
             unservable: UnservableDraws::default(),
             delay: ActionDelay::new(config.control.action_delay_s, config.dt_s()),
             ramp: JointSpeedRamp::new(config.control.joint_acceleration_limit_rad_s2),
@@ -206,6 +211,19 @@ impl Environment {
             peaks: PeakWatch::default(),
         };
         env.reset(0);
+        Ok(env)
+    }
+
+    /// The environment training episodes run in: `config` as training draws
+    /// it ([`Config::for_training`]: the training range of the collar's
+    /// friction), with `randomisation.training_nominal_scene_share` of the
+    /// episodes at the nominal geometry. Evaluations use [`Environment::new`].
+    pub fn for_training(config: &Config) -> Result<Self, EnvError> {
+        let mut env = Self::new(&config.for_training())?;
+        env.nominal_scene_share = config.randomisation.as_ref().map_or(0.0, |r| r.training_nominal_scene_share);
+        if env.nominal_scene_share > 0.0 {
+            env.reset(0);
+        }
         Ok(env)
     }
 
@@ -267,7 +285,7 @@ impl Environment {
         let max_redraws = self.config.randomisation.as_ref().map_or(0, |r| r.max_redraws);
         let mut redraws = 0;
         loop {
-            self.drawn = draw(&self.config, &mut self.rng);
+            self.drawn = draw(&self.config, self.nominal_scene_share, &mut self.rng);
             if !self.drawn.draw.randomised {
                 return self.start_q_rad;
             }
@@ -297,7 +315,7 @@ impl Environment {
                 "no drawn start of this episode seed is in the arm's reach after randomisation.max_redraws \
                  redraws: the episode is the fixed scene; narrow [randomisation] if this recurs"
             );
-            self.drawn = draw(&self.fixed_scene, &mut self.rng);
+            self.drawn = draw(&self.fixed_scene, 0.0, &mut self.rng);
             return self.start_q_rad;
         }
     }

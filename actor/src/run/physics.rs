@@ -7,7 +7,8 @@
 //! training episode i of actor a starts from episode i of
 //! `SeedSet::training(seed, a)` (`grasp_protocol::seeds`: never an
 //! evaluation's seed) and draws from the training ranges
-//! (`Config::for_training`), evaluations from the judged ones. With
+//! (`Environment::for_training`: `Config::for_training`, and a share of
+//! episodes at the nominal geometry), evaluations from the judged ones. With
 //! `--record FILE` every fragment is also appended to a recording
 //! ([`crate::recording`]) that `actor replay` plays back.
 
@@ -54,9 +55,10 @@ impl Physics {
         record: Option<RecordingWriter>,
     ) -> Result<Self, ActorRunError> {
         // Training episodes draw the training ranges
-        // (`randomisation.training_end_effector_friction`); evaluations, in
-        // `eval_env`, the judged ones.
-        let mut env = Environment::new(&config.for_training())?;
+        // (`randomisation.training_end_effector_friction`, and
+        // `training_nominal_scene_share` of them at the nominal geometry);
+        // evaluations, in `eval_env`, the judged ones.
+        let mut env = Environment::for_training(config)?;
         let training_seeds = SeedSet::training(seed, actor_id);
         env.reset(training_seeds.episode_seed(0));
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -246,6 +248,76 @@ mod tests {
             eval.reset(seeds.episode_seed(i));
             let mu = eval.draw().end_effector_friction;
             assert!((0.2..=0.3).contains(&mu), "evaluation episode {i} drew the collar's μ {mu}");
+        }
+    }
+
+    /// The fixed scene's planned path: what a draw at the nominal geometry plans.
+    fn nominal_path(config: &Config) -> crate::control::PathSummary {
+        let mut env = crate::env::Environment::new(&config.at_fixed_scene()).expect("the fixed scene builds");
+        env.reset(1);
+        env.draw().path
+    }
+
+    /// Whether `draw` stands at robust.toml's nominal geometry: its
+    /// `[scene]` cuboid (size and mass), on the spot, unturned, under the
+    /// path of `[path]` toward +s.
+    fn at_nominal_geometry(
+        config: &Config,
+        path: &crate::control::PathSummary,
+        draw: &crate::env::EpisodeDraw,
+    ) -> bool {
+        draw.cuboid_size_m == config.scene.cuboid_size_m
+            && draw.cuboid_mass_kg == config.scene.cuboid_mass_kg
+            && &draw.path == path
+    }
+
+    #[test]
+    fn a_share_of_training_episodes_stands_at_the_nominal_scene_and_no_evaluation_does() {
+        let mut config = apart();
+        let r = config.randomisation.as_mut().expect("robust.toml has [randomisation]");
+        r.training_nominal_scene_share = 0.25;
+        let mut physics = Physics::new(&config, 0, 7, None).expect("the source builds");
+        let path = nominal_path(&config);
+        let n = 400;
+        let mut nominal = 0;
+        for i in 0..n {
+            physics.env.reset(physics.training_seeds.episode_seed(i));
+            let draw = physics.env.draw().clone();
+            // Frictions stay drawn at the nominal geometry too.
+            assert!((1.5..=1.6).contains(&draw.end_effector_friction), "training episode {i}: {draw:?}");
+            if at_nominal_geometry(&config, &path, &draw) {
+                nominal += 1;
+            }
+        }
+        // Binomial(400, 0.25): mean 100, std 8.7; 60..140 is beyond 4.5 std.
+        assert!((60..=140).contains(&nominal), "{nominal} of {n} training episodes at the nominal geometry");
+        let seeds = SeedSet::study(0);
+        let eval = physics.eval_env().expect("the evaluation environment builds");
+        for i in 0..200 {
+            eval.reset(seeds.episode_seed(i));
+            assert!(
+                !at_nominal_geometry(&config, &path, eval.draw()),
+                "evaluation episode {i} stood at the nominal scene"
+            );
+        }
+    }
+
+    /// A zero share draws what training drew before the key existed:
+    /// the judged environment's scene for every seed (ranges equal).
+    #[test]
+    fn a_zero_nominal_share_leaves_the_training_draws_as_they_were() {
+        let mut config = apart();
+        let r = config.randomisation.as_mut().expect("robust.toml has [randomisation]");
+        r.training_end_effector_friction = r.end_effector_friction;
+        r.training_nominal_scene_share = 0.0;
+        let mut physics = Physics::new(&config, 0, 7, None).expect("the source builds");
+        for i in 0..20 {
+            let seed = physics.training_seeds.episode_seed(i);
+            physics.env.reset(seed);
+            let trained = physics.env.draw().clone();
+            let eval = physics.eval_env().expect("the evaluation environment builds");
+            eval.reset(seed);
+            assert_eq!(eval.draw(), &trained, "seed {seed}");
         }
     }
 

@@ -51,6 +51,15 @@ pub struct RandomisationConfig {
     /// it is judged on. Friction alone has such a range: it changes no
     /// geometry the actor checks against the robot.
     pub training_end_effector_friction: [f64; 2],
+    /// The share of training episodes (`actor run`'s collection only, as the
+    /// key above) that stand at the nominal scene: `[scene]`'s cuboid
+    /// (size, mass) on its spot, unturned, under `[path]`'s parabola run
+    /// toward +s (the geometry of
+    /// [`Config::at_fixed_scene`](super::Config::at_fixed_scene)), with both
+    /// frictions and the control loop still drawn. The report's scene is a
+    /// single point of the drawn ranges, which the rest of training almost
+    /// never visits. In [0, 1]; 0 draws what it drew without the key.
+    pub training_nominal_scene_share: f64,
     /// Friction coefficient of the cuboid–desk pair.
     pub desk_friction: [f64; 2],
     /// Edge of the cuboid's square cross-section (m).
@@ -117,6 +126,7 @@ impl Validate for RandomisationConfig {
     fn validate(&self, p: &str) -> Result<(), InvalidValue> {
         range(p, "end_effector_friction", self.end_effector_friction, 0.0, 2.0)?;
         range(p, "training_end_effector_friction", self.training_end_effector_friction, 0.0, 2.0)?;
+        super::validate::in_range(p, "training_nominal_scene_share", self.training_nominal_scene_share, 0.0, 1.0)?;
         range(p, "desk_friction", self.desk_friction, 0.0, 2.0)?;
         range(p, "cuboid_side_m", self.cuboid_side_m, 0.005, 0.5)?;
         range(p, "cuboid_length_m", self.cuboid_length_m, 0.05, 2.0)?;
