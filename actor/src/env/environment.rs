@@ -221,9 +221,6 @@ impl Environment {
     pub fn for_training(config: &Config) -> Result<Self, EnvError> {
         let mut env = Self::new(&config.for_training())?;
         env.nominal_scene_share = config.randomisation.as_ref().map_or(0.0, |r| r.training_nominal_scene_share);
-        if env.nominal_scene_share > 0.0 {
-            env.reset(0);
-        }
         Ok(env)
     }
 

@@ -302,36 +302,22 @@ mod tests {
         }
     }
 
-    /// A zero share draws what training drew before the key existed:
-    /// the judged environment's scene for every seed (ranges equal).
-    #[test]
-    fn a_zero_nominal_share_leaves_the_training_draws_as_they_were() {
-        let mut config = apart();
-        let r = config.randomisation.as_mut().expect("robust.toml has [randomisation]");
-        r.training_end_effector_friction = r.end_effector_friction;
-        r.training_nominal_scene_share = 0.0;
-        let mut physics = Physics::new(&config, 0, 7, None).expect("the source builds");
-        for i in 0..20 {
-            let seed = physics.training_seeds.episode_seed(i);
-            physics.env.reset(seed);
-            let trained = physics.env.draw().clone();
-            let eval = physics.eval_env().expect("the evaluation environment builds");
-            eval.reset(seed);
-            assert_eq!(eval.draw(), &trained, "seed {seed}");
-        }
-    }
-
     #[test]
     fn equal_ranges_draw_the_same_scenes_in_training_and_evaluation() {
         let mut config = apart();
         let r = config.randomisation.as_mut().expect("robust.toml has [randomisation]");
         r.training_end_effector_friction = r.end_effector_friction;
+        // A zero share draws what training drew before the key existed.
+        r.training_nominal_scene_share = 0.0;
         let mut physics = Physics::new(&config, 0, 7, None).expect("the source builds");
-        let seed = SeedSet::study(0).episode_seed(3);
-        physics.env.reset(seed);
-        let trained = physics.env.draw().clone();
-        let eval = physics.eval_env().expect("the evaluation environment builds");
-        eval.reset(seed);
-        assert_eq!(eval.draw(), &trained, "one seed, one scene, whichever environment draws it");
+        let study = SeedSet::study(0).episode_seed(3);
+        let training: Vec<u64> = (0..20).map(|i| physics.training_seeds.episode_seed(i)).collect();
+        for seed in std::iter::once(study).chain(training) {
+            physics.env.reset(seed);
+            let trained = physics.env.draw().clone();
+            let eval = physics.eval_env().expect("the evaluation environment builds");
+            eval.reset(seed);
+            assert_eq!(eval.draw(), &trained, "seed {seed}: one seed, one scene, whichever environment draws it");
+        }
     }
 }
