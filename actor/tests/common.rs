@@ -58,3 +58,13 @@ pub fn episode_with_deepest_penetration(
         }
     }
 }
+
+/// An action schedule of the scripted kind, (v_y m/s, ω rad/s) at control
+/// step `step`: turn while moving up the path for 12 steps, then hold.
+pub fn turn_then_hold(step: usize) -> [f64; 2] {
+    if step < 12 {
+        [0.1, 2.0]
+    } else {
+        [0.0, 0.0]
+    }
+}

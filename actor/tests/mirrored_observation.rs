@@ -26,15 +26,6 @@ fn report_scene(preset: ObservationPreset, directions: PathDirections) -> Config
     config
 }
 
-/// An action schedule of the scripted kind: turn while moving up the path, then hold.
-fn action(step: usize) -> [f64; 2] {
-    if step < 12 {
-        [0.1, 2.0]
-    } else {
-        [0.0, 0.0]
-    }
-}
-
 #[test]
 fn robust_mirrored_is_robust_motion_without_the_direction_and_its_odd_entries_mirrored() {
     let motion_fields = ObservationPreset::RobustMotion.fields();
@@ -73,7 +64,7 @@ fn robust_mirrored_is_robust_motion_without_the_direction_and_its_odd_entries_mi
                 .map(|(f, v)| if f.is_direction_odd() { direction as f32 * v } else { *v })
                 .collect();
             assert_eq!(mirrored.observation(), expected.as_slice(), "episode {i} step {step}");
-            let (a, b) = (mirrored.step(action(step)), motion.step(action(step)));
+            let (a, b) = (mirrored.step(common::turn_then_hold(step)), motion.step(common::turn_then_hold(step)));
             assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap(), "episode {i}");
             if a.end.is_some() {
                 break;
@@ -110,8 +101,8 @@ fn a_scene_and_its_mirror_image_look_alike_in_robust_mirrored_only() {
                     odd = odd.max(gap);
                 }
             }
-            plus.step(action(step));
-            minus.step(action(step));
+            plus.step(common::turn_then_hold(step));
+            minus.step(common::turn_then_hold(step));
         }
         (any, odd)
     };

@@ -97,7 +97,12 @@ fn draws_stay_in_their_ranges_and_reach_the_physics() {
 /// (robust.toml's among them); `robust_mirrored` leaves the direction out.
 #[test]
 fn the_path_parameters_reach_the_observation_in_the_documented_order() {
-    let scene_presets = [ObservationPreset::Robust, ObservationPreset::RobustMotion, ObservationPreset::RobustMirrored];
+    let scene_presets = [
+        ObservationPreset::Robust,
+        ObservationPreset::RobustMotion,
+        ObservationPreset::RobustMirrored,
+        ObservationPreset::RobustHistory,
+    ];
     assert!(scene_presets.contains(&robust().observation.preset), "robust.toml observes the scene");
     for preset in scene_presets {
         let mut config = robust();
@@ -224,8 +229,10 @@ fn the_privileged_entries_are_the_draws_friction_and_mass_and_no_observation_hol
     assert_eq!(privileged, ["end_effector_friction", "desk_friction", "cuboid_mass_kg", "hold_progress"]);
     for preset in ObservationPreset::ALL {
         for field in preset.fields() {
-            let allowed = matches!(preset, ObservationPreset::RobustMotion | ObservationPreset::RobustMirrored)
-                && *field == ObservationField::HoldProgress;
+            let allowed = matches!(
+                preset,
+                ObservationPreset::RobustMotion | ObservationPreset::RobustMirrored | ObservationPreset::RobustHistory
+            ) && *field == ObservationField::HoldProgress;
             assert!(allowed || !privileged.contains(&field.name()), "{preset:?} observes {}", field.name());
         }
     }

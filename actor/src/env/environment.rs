@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use grasp_protocol::config::{Config, RewardConfig, MAX_OBSERVATION_DIM, PRIVILEGED_DIM};
 
 use super::draw::{self, check_ranges, draw, start_pose, Drawn, EpisodeDraw, RangeError};
+use super::history::repeat_previous;
 use super::noise::ObservationNoise;
 use super::observation::{observe, ObservationInputs};
 use super::peaks::{JointPeaks, PeakWatch};
@@ -268,7 +269,7 @@ impl Environment {
         let moment = self.read_moment();
         self.potential = horizontal_potential(&self.assess(&moment), &self.reward);
         self.start_s_m = self.drawn.path.s_of(&moment.tool_point);
-        self.update_observation(&moment);
+        self.update_observation(&moment, Follows::Reset);
         self.observation()
     }
 
@@ -423,7 +424,7 @@ impl Environment {
         let potential = horizontal_potential(&status, &self.reward);
         let reward = table1 + potential - self.potential;
         self.potential = potential;
-        self.update_observation(&moment);
+        self.update_observation(&moment, Follows::Step);
         let (terminal, end) = match verdict {
             Verdict::Fell => (true, Some(EpisodeEnd::Fell)),
             Verdict::Success => (true, Some(EpisodeEnd::Success)),
@@ -510,7 +511,12 @@ impl Environment {
         }
     }
 
-    fn update_observation(&mut self, m: &Moment) {
+    /// Observes `m` into `self.observation`; `follows` says whether it
+    /// follows a control step of the same episode, whose observation
+    /// `robust_history` repeats entries of.
+    fn update_observation(&mut self, m: &Moment, follows: Follows) {
+        let preset = self.config.observation.preset;
+        let previous = (follows == Follows::Step && preset.has_history()).then_some(self.observation);
         let inputs = ObservationInputs {
             tool_point: &m.tool_point,
             path: &self.drawn.path,
@@ -528,7 +534,19 @@ impl Environment {
         };
         observe(&self.config.observation, &inputs, &mut self.observation);
         self.noise.apply(&self.config.observation, &mut self.observation);
+        if preset.has_history() {
+            repeat_previous(preset, previous.as_ref(), &mut self.observation);
+        }
     }
+}
+
+/// What an observation follows: a reset or a control step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Follows {
+    /// A reset: the episode's first observation, with no earlier one to repeat.
+    Reset,
+    /// After a control step.
+    Step,
 }
 
 /// The scene's state at one moment, as judging and observing read it.

@@ -2,6 +2,7 @@
 
 mod draw;
 mod environment;
+mod history;
 mod noise;
 mod observation;
 mod peaks;

@@ -112,5 +112,14 @@ fn value(field: ObservationField, c: &ObservationConfig, inputs: &ObservationInp
             inputs.path.turn_axis().dot(&inputs.end_effector.angular_velocity_rad_s) / c.angular_velocity_scale_rad_s
         }
         F::HoldProgress => inputs.hold_progress,
+        // Repeated from the last observation after the noise
+        // (super::history::repeat_previous), not computed here.
+        F::PreviousCuboidRelVelocityX
+        | F::PreviousCuboidRelVelocityY
+        | F::PreviousCuboidRelVelocityZ
+        | F::PreviousCuboidRelAngularVelocityX
+        | F::PreviousCuboidRelAngularVelocityY
+        | F::PreviousCuboidRelAngularVelocityZ
+        | F::PreviousEeAngularSpeed => 0.0,
     }
 }

@@ -108,6 +108,20 @@ observation_fields! {
     EeAngularSpeed => "ee_angular_speed", "the end effector's angular velocity about the path's turn axis / `angular_velocity_scale_rad_s` (the arm's own motion)";
     /// The hold timer's progress.
     HoldProgress => "hold_progress", "time the cuboid has been held horizontal and still / `reward.stable_hold_s`, at most 1 (0 at a start): the work cell's own success timer";
+    /// `cuboid_rel_velocity_x` one control step earlier.
+    PreviousCuboidRelVelocityX => "previous_cuboid_rel_velocity_x", "`cuboid_rel_velocity_x` one control step earlier, as it was observed then (its noise and mirroring with it; at a start, the current entry)";
+    /// The same, y.
+    PreviousCuboidRelVelocityY => "previous_cuboid_rel_velocity_y", "the same, `cuboid_rel_velocity_y`";
+    /// The same, z.
+    PreviousCuboidRelVelocityZ => "previous_cuboid_rel_velocity_z", "the same, `cuboid_rel_velocity_z`";
+    /// `cuboid_rel_angular_velocity_x` one control step earlier.
+    PreviousCuboidRelAngularVelocityX => "previous_cuboid_rel_angular_velocity_x", "the same, `cuboid_rel_angular_velocity_x`";
+    /// The same, y.
+    PreviousCuboidRelAngularVelocityY => "previous_cuboid_rel_angular_velocity_y", "the same, `cuboid_rel_angular_velocity_y`";
+    /// The same, z.
+    PreviousCuboidRelAngularVelocityZ => "previous_cuboid_rel_angular_velocity_z", "the same, `cuboid_rel_angular_velocity_z`";
+    /// `ee_angular_speed` one control step earlier.
+    PreviousEeAngularSpeed => "previous_ee_angular_speed", "the same, `ee_angular_speed`";
 }
 
 impl ObservationField {
@@ -128,7 +142,26 @@ impl ObservationField {
                 | Self::CuboidSide
                 | Self::CuboidLength
                 | Self::HoldProgress
-        )
+        ) && self.previous_of().is_none()
+    }
+
+    /// The entry this one repeats from the previous control step (the
+    /// entries of `robust_history`), or `None` for an entry of the present
+    /// moment. A repeated entry is copied from the last observation as it
+    /// was (noise and mirroring included), so it is neither measured anew
+    /// nor mirrored again.
+    pub const fn previous_of(self) -> Option<ObservationField> {
+        use ObservationField as F;
+        match self {
+            F::PreviousCuboidRelVelocityX => Some(F::CuboidRelVelocityX),
+            F::PreviousCuboidRelVelocityY => Some(F::CuboidRelVelocityY),
+            F::PreviousCuboidRelVelocityZ => Some(F::CuboidRelVelocityZ),
+            F::PreviousCuboidRelAngularVelocityX => Some(F::CuboidRelAngularVelocityX),
+            F::PreviousCuboidRelAngularVelocityY => Some(F::CuboidRelAngularVelocityY),
+            F::PreviousCuboidRelAngularVelocityZ => Some(F::CuboidRelAngularVelocityZ),
+            F::PreviousEeAngularSpeed => Some(F::EeAngularSpeed),
+            _ => None,
+        }
     }
 
     /// Whether the entry changes sign in a scene's mirror image (the path
@@ -176,6 +209,12 @@ pub enum ObservationPreset {
     /// asymmetry (where the scene is relative to its base: `path_yaw`, the
     /// vertex offsets).
     RobustMirrored,
+    /// `robust_mirrored` and a step of history: the cuboid's relative
+    /// velocity and angular velocity and the end effector's turn rate as
+    /// observed one control step earlier ([`ObservationField::previous_of`]),
+    /// so that the policy sees how they change (a slip starting, the phase
+    /// of a rocking cuboid), which no entry of one moment shows.
+    RobustHistory,
 }
 
 const REPORT_FIELDS: &[ObservationField] = &[ObservationField::ToolY];
@@ -267,10 +306,28 @@ const fn without_direction<const N: usize>(fields: &[ObservationField]) -> [Obse
 const ROBUST_MIRRORED_FIELDS: &[ObservationField] =
     &without_direction::<{ ROBUST_MOTION_FIELDS.len() - 1 }>(ROBUST_MOTION_FIELDS);
 
+/// What `robust_history` adds to `robust_mirrored`: entries of the previous control step.
+const HISTORY_FIELDS: &[ObservationField] = {
+    use ObservationField as F;
+    &[
+        F::PreviousCuboidRelVelocityX,
+        F::PreviousCuboidRelVelocityY,
+        F::PreviousCuboidRelVelocityZ,
+        F::PreviousCuboidRelAngularVelocityX,
+        F::PreviousCuboidRelAngularVelocityY,
+        F::PreviousCuboidRelAngularVelocityZ,
+        F::PreviousEeAngularSpeed,
+    ]
+};
+
+/// `robust_history`: `robust_mirrored`, then a step of history.
+const ROBUST_HISTORY_FIELDS: &[ObservationField] =
+    &concat::<{ ROBUST_MIRRORED_FIELDS.len() + HISTORY_FIELDS.len() }>(ROBUST_MIRRORED_FIELDS, HISTORY_FIELDS);
+
 impl ObservationPreset {
     /// Every preset.
-    pub const ALL: [ObservationPreset; 5] =
-        [Self::Report, Self::Full, Self::Robust, Self::RobustMotion, Self::RobustMirrored];
+    pub const ALL: [ObservationPreset; 6] =
+        [Self::Report, Self::Full, Self::Robust, Self::RobustMotion, Self::RobustMirrored, Self::RobustHistory];
 
     /// The preset's entries, in order: entry i of the observation vector is
     /// `fields()[i]`.
@@ -281,6 +338,7 @@ impl ObservationPreset {
             Self::Robust => ROBUST_FIELDS,
             Self::RobustMotion => ROBUST_MOTION_FIELDS,
             Self::RobustMirrored => ROBUST_MIRRORED_FIELDS,
+            Self::RobustHistory => ROBUST_HISTORY_FIELDS,
         }
     }
 
@@ -302,14 +360,21 @@ impl ObservationPreset {
             Self::Robust => "robust",
             Self::RobustMotion => "robust_motion",
             Self::RobustMirrored => "robust_mirrored",
+            Self::RobustHistory => "robust_history",
         }
     }
 
     /// Whether the environment multiplies the
     /// [`ObservationField::is_direction_odd`] entries by the path's
-    /// direction (`robust_mirrored`).
+    /// direction (`robust_mirrored`, `robust_history`).
     pub const fn mirrors_direction(self) -> bool {
-        matches!(self, Self::RobustMirrored)
+        matches!(self, Self::RobustMirrored | Self::RobustHistory)
+    }
+
+    /// Whether some entry repeats one of the previous control step
+    /// ([`ObservationField::previous_of`]).
+    pub fn has_history(self) -> bool {
+        self.fields().iter().any(|f| f.previous_of().is_some())
     }
 }
 
@@ -366,5 +431,21 @@ mod tests {
         all.sort_unstable();
         all.dedup();
         assert_eq!(all.len(), ObservationField::ALL.len(), "two fields share a name");
+    }
+
+    #[test]
+    fn an_entry_of_the_previous_step_repeats_one_of_its_own_preset() {
+        for preset in ObservationPreset::ALL {
+            for field in preset.fields() {
+                if let Some(base) = field.previous_of() {
+                    assert!(preset.fields().contains(&base), "{preset:?}: {field:?} repeats {base:?}, which it lacks");
+                    assert!(base.previous_of().is_none(), "{field:?} repeats a repeated entry");
+                    assert!(!field.is_measured() && !field.is_direction_odd(), "{field:?} is copied as observed");
+                }
+            }
+        }
+        assert!(ObservationPreset::RobustHistory.has_history());
+        assert!(!ObservationPreset::RobustMirrored.has_history());
+        assert_eq!(ObservationPreset::RobustHistory.dim(), MAX_OBSERVATION_DIM);
     }
 }

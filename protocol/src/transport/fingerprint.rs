@@ -78,12 +78,13 @@ mod tests {
     /// This build's fingerprints, pinned by hand: a change of layout,
     /// dimension or [`PROTOCOL_VERSION`] fails here until the pin is
     /// updated, so none goes unnoticed.
-    const PINNED: [(ObservationPreset, u64); 5] = [
+    const PINNED: [(ObservationPreset, u64); 6] = [
         (ObservationPreset::Report, 0xe6ba_1d35_0d7b_ccef),
         (ObservationPreset::Full, 0xaac0_4672_989f_cc1c),
         (ObservationPreset::Robust, 0x9e11_9817_d003_97df),
         (ObservationPreset::RobustMotion, 0xc503_fe17_3a0a_0020),
         (ObservationPreset::RobustMirrored, 0x971e_8e94_f669_7005),
+        (ObservationPreset::RobustHistory, 0x7629_62b2_9816_09e3),
     ];
 
     #[test]
