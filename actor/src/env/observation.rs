@@ -36,7 +36,10 @@ pub struct ObservationInputs<'a> {
 }
 
 /// Writes the observation of `config.preset` into `out` (zeros beyond its
-/// length) and returns its length.
+/// length) and returns its length. Entries of the previous step
+/// (`ObservationField::previous_of`) are left 0 here: the environment
+/// repeats them from its last observation after the noise
+/// (`super::history::repeat_previous`).
 pub fn observe(
     config: &ObservationConfig,
     inputs: &ObservationInputs<'_>,

@@ -129,6 +129,8 @@ impl ObservationField {
     /// `observation.noise_std`): the tool's and the cuboid's poses and
     /// velocities. The path's parameters and the cuboid's nominal size are
     /// what the work cell planned (exact), the contact flags are 0 or 1.
+    /// An entry of the previous step ([`ObservationField::previous_of`]) is
+    /// not measured anew: it carries the noise it was observed with.
     pub const fn is_measured(self) -> bool {
         !matches!(
             self,
