@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use grasp_protocol::config::{Config, RewardConfig, MAX_OBSERVATION_DIM, PRIVILEGED_DIM};
 
 use super::draw::{self, check_ranges, draw, start_pose, Drawn, EpisodeDraw, RangeError};
-use super::history::repeat_previous;
+use super::history::{repeat_previous, repeated_entries};
 use super::noise::ObservationNoise;
 use super::observation::{observe, ObservationInputs};
 use super::peaks::{JointPeaks, PeakWatch};
@@ -108,6 +108,9 @@ pub struct Environment {
     /// The shaping potential Φ of the current state (see [`horizontal_potential`]).
     potential: f64,
     observation: [f32; MAX_OBSERVATION_DIM],
+    /// The observation's entries of the previous step, as (entry, base)
+    /// indices (`robust_history`; empty for the other presets).
+    repeated: Vec<(usize, usize)>,
     servo: ServoGains,
     servo_reference_rad: [f64; NUM_JOINTS],
     /// The arm's joint limits (rad), from the robot description.
@@ -197,6 +200,7 @@ impl Environment {
             stable_for_s: 0.0,
             potential: 0.0,
             observation: [0.0; MAX_OBSERVATION_DIM],
+            repeated: repeated_entries(config.observation.preset),
             servo: ServoGains {
                 stiffness_per_s2: config.control.servo_stiffness_per_s2,
                 damping_per_s: config.control.servo_damping_per_s,
@@ -515,8 +519,8 @@ impl Environment {
     /// follows a control step of the same episode, whose observation
     /// `robust_history` repeats entries of.
     fn update_observation(&mut self, m: &Moment, follows: Follows) {
-        let preset = self.config.observation.preset;
-        let previous = (follows == Follows::Step && preset.has_history()).then_some(self.observation);
+        let history = !self.repeated.is_empty();
+        let previous = (follows == Follows::Step && history).then_some(self.observation);
         let inputs = ObservationInputs {
             tool_point: &m.tool_point,
             path: &self.drawn.path,
@@ -534,8 +538,8 @@ impl Environment {
         };
         observe(&self.config.observation, &inputs, &mut self.observation);
         self.noise.apply(&self.config.observation, &mut self.observation);
-        if preset.has_history() {
-            repeat_previous(preset, previous.as_ref(), &mut self.observation);
+        if history {
+            repeat_previous(&self.repeated, previous.as_ref(), &mut self.observation);
         }
     }
 }

@@ -4,20 +4,26 @@
 
 use grasp_protocol::config::{ObservationField, ObservationPreset, MAX_OBSERVATION_DIM};
 
-/// Fills the repeated entries of `out`, an observation of `preset` whose
-/// own entries are complete (noise applied): from `previous`, the
-/// observation one control step earlier, or from `out` itself at an
-/// episode's start (`previous` is `None`), when there is no earlier step.
+/// The entries of `preset` that repeat one of the previous step, each as
+/// (its index, its base's index) in the observation; empty for a preset
+/// without history. Found once per environment, not per step.
+pub fn repeated_entries(preset: ObservationPreset) -> Vec<(usize, usize)> {
+    let fields = preset.fields();
+    fields.iter().enumerate().filter_map(|(i, f)| f.previous_of().map(|base| (i, index_of(fields, base)))).collect()
+}
+
+/// Fills the `repeated` entries ([`repeated_entries`]) of `out`, an
+/// observation whose own entries are complete (noise applied): from
+/// `previous`, the observation one control step earlier, or from `out`
+/// itself at an episode's start (`previous` is `None`), when there is no
+/// earlier step.
 pub fn repeat_previous(
-    preset: ObservationPreset,
+    repeated: &[(usize, usize)],
     previous: Option<&[f32; MAX_OBSERVATION_DIM]>,
     out: &mut [f32; MAX_OBSERVATION_DIM],
 ) {
-    let fields = preset.fields();
-    for (i, field) in fields.iter().enumerate() {
-        let Some(base) = field.previous_of() else { continue };
-        let j = index_of(fields, base);
-        out[i] = previous.map_or(out[j], |p| p[j]);
+    for &(i, base) in repeated {
+        out[i] = previous.map_or(out[base], |p| p[base]);
     }
 }
 
