@@ -462,3 +462,24 @@ fn a_bad_nominal_scene_share_is_refused_naming_the_key() {
         &[("-0.1", "must be in [0, 1]"), ("1.5", "must be in [0, 1]"), ("nan", "must be in [0, 1]")],
     );
 }
+
+/// `randomisation.training_failed_draw_share`: a share outside [0, 1] is
+/// refused naming the key; a config without it is refused naming it.
+#[test]
+fn a_bad_failed_draw_share_is_refused_naming_the_key() {
+    a_randomisation_key_is_refused_naming_it(
+        "training_failed_draw_share",
+        &[("-0.5", "must be in [0, 1]"), ("1.01", "must be in [0, 1]"), ("inf", "must be in [0, 1]")],
+    );
+}
+
+/// `randomisation.training_failed_draw_replays` and `_memory`: bounds
+/// refused naming the key and the bound; a config without them, naming them.
+#[test]
+fn bad_failed_draw_replays_and_memory_are_refused_naming_the_key() {
+    a_randomisation_key_is_refused_naming_it("training_failed_draw_replays", &[("101", "at most 100")]);
+    a_randomisation_key_is_refused_naming_it(
+        "training_failed_draw_memory",
+        &[("0", "[1, 100000]"), ("100001", "[1, 100000]")],
+    );
+}

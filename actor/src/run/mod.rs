@@ -33,6 +33,7 @@
 //! the source's contract in `source.rs`, the physics in `physics.rs`.
 
 mod error;
+pub mod failed_draws;
 pub mod physics;
 pub mod source;
 
@@ -47,6 +48,7 @@ use grasp_protocol::transport::{
 };
 
 pub use error::ActorRunError;
+use failed_draws::ReplayedDraws;
 use physics::Physics;
 use source::StepSource;
 
@@ -112,6 +114,9 @@ pub struct ActorReport {
     /// Drawn starts the arm could not serve, in training and evaluation
     /// episodes (drawn again, or the fixed scene: counted, never a crash).
     pub unservable_draws: UnservableDraws,
+    /// Training episodes that replayed a failed draw
+    /// (`randomisation.training_failed_draw_share`), and their successes.
+    pub replayed_draws: ReplayedDraws,
 }
 
 /// How long a sleeping actor waits before it checks on the learner again.
@@ -189,6 +194,7 @@ impl<S: StepSource> Actor<S> {
                 wait_s: 0.0,
                 first_weights_after_s: None,
                 unservable_draws: UnservableDraws::default(),
+                replayed_draws: ReplayedDraws::default(),
             },
         })
     }
@@ -298,6 +304,8 @@ impl<S: StepSource> Actor<S> {
         self.report.weights_received = self.port.stats().weights_received;
         let unservable = self.source.unservable_draws();
         self.report.unservable_draws = unservable;
+        let replayed = self.source.replayed_draws();
+        self.report.replayed_draws = replayed;
         tracing::info!(
             actor_id = self.id,
             ?end,
@@ -305,6 +313,8 @@ impl<S: StepSource> Actor<S> {
             env_steps = self.report.env_steps,
             redraws = unservable.redraws,
             fixed_scene_fallbacks = unservable.fixed_scene_fallbacks,
+            replayed_draws = replayed.episodes,
+            replayed_draw_successes = replayed.successes,
             "actor ends"
         );
         self.report.clone()

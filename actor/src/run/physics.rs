@@ -8,7 +8,9 @@
 //! `SeedSet::training(seed, a)` (`grasp_protocol::seeds`: never an
 //! evaluation's seed) and draws from the training ranges
 //! (`Environment::for_training`: `Config::for_training`, and a share of
-//! episodes at the nominal geometry), evaluations from the judged ones. With
+//! episodes at the nominal geometry), evaluations from the judged ones; a
+//! share of training episodes may replay an earlier one's failed draw
+//! ([`FailedDraws`]). With
 //! `--record FILE` every fragment is also appended to a recording
 //! ([`crate::recording`]) that `actor replay` plays back.
 
@@ -22,6 +24,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use super::error::ActorRunError;
+use super::failed_draws::{EpisodeStart, FailedDraws, ReplayedDraws};
 use super::source::{Filled, StepSource};
 use crate::env::{Environment, EpisodeEnd, UnservableDraws};
 use crate::eval::{evaluate, evaluate_observed, outcome_of};
@@ -38,7 +41,13 @@ pub struct Physics {
     scratch: PolicyScratch,
     rng: ChaCha8Rng,
     training_seeds: SeedSet,
-    episode_index: u64,
+    /// Fresh training draws taken so far: the next fresh episode is this
+    /// index of `training_seeds`.
+    fresh_episodes: u64,
+    /// Where the training episode in progress started from.
+    episode_start: EpisodeStart,
+    /// Failed training draws waiting to be replayed.
+    failed_draws: FailedDraws,
     episode_return: f64,
     episode_length: u64,
     /// `--record`: the file and the fragment being filled.
@@ -60,7 +69,8 @@ impl Physics {
         // evaluations, in `eval_env`, the judged ones.
         let mut env = Environment::for_training(config)?;
         let training_seeds = SeedSet::training(seed, actor_id);
-        env.reset(training_seeds.episode_seed(0));
+        let episode_start = EpisodeStart { seed: training_seeds.episode_seed(0), replays: 0 };
+        env.reset(episode_start.seed);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(u64::from(actor_id));
         Ok(Self {
@@ -71,11 +81,38 @@ impl Physics {
             scratch: PolicyScratch::default(),
             rng,
             training_seeds,
-            episode_index: 0,
+            fresh_episodes: 1,
+            episode_start,
+            failed_draws: FailedDraws::new(config.randomisation.as_ref()),
             episode_return: 0.0,
             episode_length: 0,
             recording: record.map(|w| (w, RecordedFragment::default())),
         })
+    }
+
+    /// Ends the training episode in progress (`success`: whether it
+    /// succeeded) and starts the next: a waiting failed draw, with
+    /// `randomisation.training_failed_draw_share`, else the next fresh one.
+    fn next_episode(&mut self, success: bool) {
+        self.failed_draws.record(self.episode_start, success);
+        let (seeds, fresh) = (&self.training_seeds, &mut self.fresh_episodes);
+        self.episode_start = self.failed_draws.next_start(&mut self.rng, || {
+            *fresh += 1;
+            seeds.episode_seed(*fresh - 1)
+        });
+        if self.episode_start.replays > 0 {
+            let replayed = self.failed_draws.replayed();
+            tracing::debug!(
+                actor_id = self.actor_id,
+                seed = self.episode_start.seed,
+                replay = self.episode_start.replays,
+                replayed = replayed.episodes,
+                successes = replayed.successes,
+                waiting = self.failed_draws.waiting(),
+                "a failed training draw replayed"
+            );
+        }
+        self.env.reset(self.episode_start.seed);
     }
 
     /// The environment evaluations and renders run in (built on first use).
@@ -152,10 +189,9 @@ impl StepSource for Physics {
             batch.push(obs, privileged, action, log_prob, outcome.reward as f32, end)?;
             if outcome.terminal || outcome.truncated {
                 filled.episodes += 1;
-                self.episode_index += 1;
                 self.episode_return = 0.0;
                 self.episode_length = 0;
-                self.env.reset(self.training_seeds.episode_seed(self.episode_index));
+                self.next_episode(summary.success);
             }
         }
         if let Some((writer, fragment)) = &mut self.recording {
@@ -201,6 +237,10 @@ impl StepSource for Physics {
         }
     }
 
+    fn replayed_draws(&self) -> ReplayedDraws {
+        self.failed_draws.replayed()
+    }
+
     fn unservable_draws(&self) -> UnservableDraws {
         let mut unservable = self.env.unservable_draws();
         if let Some(e) = &self.eval_env {
@@ -220,6 +260,7 @@ mod tests {
     use grasp_protocol::seeds::SeedSet;
 
     use super::Physics;
+    use crate::run::source::StepSource;
 
     /// robust.toml with training and judged collar friction apart:
     /// training [1.5, 1.6], judged [0.2, 0.3].
@@ -319,5 +360,35 @@ mod tests {
             eval.reset(seed);
             assert_eq!(eval.draw(), &trained, "seed {seed}: one seed, one scene, whichever environment draws it");
         }
+    }
+
+    /// With share 1 a failed training episode's draw comes back, replays
+    /// times, then fresh draws resume where they left off; a success is
+    /// never replayed; and with share 0 the seeds are the fresh sequence.
+    #[test]
+    fn failed_training_draws_are_replayed_and_successes_are_not() {
+        let mut config = apart();
+        let r = config.randomisation.as_mut().expect("robust.toml has [randomisation]");
+        r.training_failed_draw_share = 1.0;
+        r.training_failed_draw_replays = 2;
+        let mut physics = Physics::new(&config, 0, 7, None).expect("the source builds");
+        let seeds = physics.training_seeds;
+        let first = physics.env.draw().clone();
+        physics.next_episode(false);
+        assert_eq!(physics.env.draw(), &first, "the failed draw, replayed");
+        physics.next_episode(false);
+        assert_eq!(physics.env.draw(), &first, "the failed draw, replayed a second time");
+        physics.next_episode(false);
+        assert_eq!(physics.episode_start.seed, seeds.episode_seed(1), "two replays, then the next fresh draw");
+        physics.next_episode(true);
+        assert_eq!(physics.episode_start.seed, seeds.episode_seed(2), "a success waits for no replay");
+        assert_eq!(physics.replayed_draws(), super::ReplayedDraws { episodes: 2, successes: 0 });
+
+        let mut off = Physics::new(&apart(), 0, 7, None).expect("the source builds");
+        for i in 1..10 {
+            off.next_episode(false);
+            assert_eq!(off.episode_start.seed, seeds.episode_seed(i), "share 0: episode {i} is fresh");
+        }
+        assert_eq!(off.replayed_draws(), super::ReplayedDraws::default());
     }
 }

@@ -11,6 +11,7 @@ use grasp_protocol::policy::PolicySnapshot;
 use grasp_protocol::transport::BatchWriter;
 
 use super::error::ActorRunError;
+use super::failed_draws::ReplayedDraws;
 use crate::env::UnservableDraws;
 use crate::render::Animation;
 
@@ -58,6 +59,11 @@ pub trait StepSource {
     /// say so (`BatchHeader::replayed`).
     fn replayed(&self) -> bool {
         false
+    }
+
+    /// Training episodes that replayed a failed draw (physics only).
+    fn replayed_draws(&self) -> ReplayedDraws {
+        ReplayedDraws::default()
     }
 
     /// Drawn starts the arm could not serve (physics only).

@@ -60,6 +60,17 @@ pub struct RandomisationConfig {
     /// single point of the drawn ranges, which the rest of training almost
     /// never visits. In [0, 1]; 0 draws what it drew without the key.
     pub training_nominal_scene_share: f64,
+    /// The share of training episodes (`actor run`'s collection only) that
+    /// replay an earlier training episode's seed which ended without a
+    /// success, while one waits: the same draw and start, the policy's
+    /// sampled actions anew. In [0, 1]; 0 replays nothing and draws what it
+    /// drew without the key.
+    pub training_failed_draw_share: f64,
+    /// The most times one failed draw is replayed (at most 100).
+    pub training_failed_draw_replays: u32,
+    /// The most failed draws an actor keeps waiting (1 to 100,000); past
+    /// it the oldest is dropped.
+    pub training_failed_draw_memory: u32,
     /// Friction coefficient of the cuboid–desk pair.
     pub desk_friction: [f64; 2],
     /// Edge of the cuboid's square cross-section (m).
@@ -127,6 +138,21 @@ impl Validate for RandomisationConfig {
         range(p, "end_effector_friction", self.end_effector_friction, 0.0, 2.0)?;
         range(p, "training_end_effector_friction", self.training_end_effector_friction, 0.0, 2.0)?;
         super::validate::in_range(p, "training_nominal_scene_share", self.training_nominal_scene_share, 0.0, 1.0)?;
+        super::validate::in_range(p, "training_failed_draw_share", self.training_failed_draw_share, 0.0, 1.0)?;
+        if self.training_failed_draw_replays > 100 {
+            return Err(InvalidValue::new(
+                join(p, "training_failed_draw_replays"),
+                self.training_failed_draw_replays,
+                "must be at most 100 (a draw failed that often is likely out of reach: see deploy/ceiling.sh)",
+            ));
+        }
+        if !(1..=100_000).contains(&self.training_failed_draw_memory) {
+            return Err(InvalidValue::new(
+                join(p, "training_failed_draw_memory"),
+                self.training_failed_draw_memory,
+                "must be in [1, 100000] failed draws per actor",
+            ));
+        }
         range(p, "desk_friction", self.desk_friction, 0.0, 2.0)?;
         range(p, "cuboid_side_m", self.cuboid_side_m, 0.005, 0.5)?;
         range(p, "cuboid_length_m", self.cuboid_length_m, 0.05, 2.0)?;
