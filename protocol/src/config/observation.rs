@@ -372,12 +372,6 @@ impl ObservationPreset {
     pub const fn mirrors_direction(self) -> bool {
         matches!(self, Self::RobustMirrored | Self::RobustHistory)
     }
-
-    /// Whether some entry repeats one of the previous control step
-    /// ([`ObservationField::previous_of`]).
-    pub fn has_history(self) -> bool {
-        self.fields().iter().any(|f| f.previous_of().is_some())
-    }
 }
 
 /// The observation preset and the scales that bring each entry to order one.
@@ -446,8 +440,9 @@ mod tests {
                 }
             }
         }
-        assert!(ObservationPreset::RobustHistory.has_history());
-        assert!(!ObservationPreset::RobustMirrored.has_history());
+        let has_history = |p: ObservationPreset| p.fields().iter().any(|f| f.previous_of().is_some());
+        assert!(has_history(ObservationPreset::RobustHistory));
+        assert!(!has_history(ObservationPreset::RobustMirrored));
         assert_eq!(ObservationPreset::RobustHistory.dim(), MAX_OBSERVATION_DIM);
     }
 }
