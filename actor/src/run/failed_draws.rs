@@ -61,11 +61,6 @@ impl FailedDraws {
         Self { share, max_replays, memory, waiting: VecDeque::new(), replayed: ReplayedDraws::default() }
     }
 
-    /// Whether this replay does anything (a share above 0, replays and memory allowed).
-    pub fn is_on(&self) -> bool {
-        self.share > 0.0 && self.max_replays > 0 && self.memory > 0
-    }
-
     /// The next episode's start: with probability `share`, while a failed
     /// draw waits, the oldest one waiting; else `fresh()`, the next fresh
     /// seed. Draws from `rng` only when a draw waits.
@@ -85,7 +80,9 @@ impl FailedDraws {
         if start.replays > 0 && success {
             self.replayed.successes += 1;
         }
-        if success || !self.is_on() || start.replays >= self.max_replays {
+        // A share of 0 keeps nothing (and `next_start` then draws nothing);
+        // `max_replays` 0 lets every draw go here too.
+        if success || self.share == 0.0 || start.replays >= self.max_replays {
             return;
         }
         if self.waiting.len() == self.memory {
