@@ -22,7 +22,7 @@
 //! sweep differ in the knob alone.
 
 use grasp_protocol::config::{Config, RandomisationConfig};
-use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest, EvaluationTotals};
+use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest, EvaluationScene, EvaluationTotals};
 use grasp_protocol::sweep::{Knob, Spread, SweepPoint};
 
 use nalgebra::Point3;
@@ -49,6 +49,19 @@ pub fn with_friction(config: &Config, friction: f64) -> Config {
         r.training_end_effector_friction = [friction, friction];
     }
     config
+}
+
+/// `config` as an evaluation in `scene` runs it: as it is for drawn
+/// episodes; for [`EvaluationScene::FixedScene`] the report's scene
+/// ([`Config::at_fixed_scene`]) with the collar at its friction
+/// ([`with_friction`]), what `actor sweep --fixed-scene` runs at that μ.
+pub fn at_scene(config: &Config, scene: EvaluationScene) -> Config {
+    match scene {
+        EvaluationScene::Drawn => config.clone(),
+        EvaluationScene::FixedScene { end_effector_friction } => {
+            with_friction(&config.at_fixed_scene(), end_effector_friction)
+        }
+    }
 }
 
 /// `config` with `knob` at `value`: the friction as [`with_friction`] sets

@@ -10,6 +10,11 @@
 //! after `training.render_timeout_s` the run still ends, with a warning),
 //! tells the actors to stop, and writes `DIR/summary.json` ([`Summary`]).
 //!
+//! With `training.stop_fixed_scene_frictions`, an evaluation that meets the
+//! rule stops the run only if the same weights also pass the check of the
+//! report's scene ([`crate::stop_check`], each check a line of
+//! `DIR/stop_checks.jsonl`); else training goes on.
+//!
 //! Seeds ([`grasp_protocol::seeds`]): the stopping evaluations all run
 //! episodes `0..training.eval_episodes` of `SeedSet::evaluation(eval_seed)`;
 //! the final evaluation runs `SeedSet::final_evaluation(eval_seed)`, whose
@@ -30,6 +35,7 @@ use crate::records::{EvaluationRecord, FinalEvaluation, RunSeeds, StopReason, Su
 use crate::rollout::{EvaluationStop, RolloutSource};
 use crate::run::{train_until, TrainError};
 use crate::run_dir::{RunDir, RunRecord};
+use crate::stop_check::{StopCheck, StopCheckRecord};
 
 /// What the progress callback sees after every iteration.
 #[derive(Debug, Clone, Copy)]
@@ -104,6 +110,9 @@ pub fn train_distributed(
     let evaluations_path = dir.evaluations();
     let mut time_to_target_s = None;
     let mut stopping_eval = None;
+    let stop_check = StopCheck::of(&training);
+    let stop_checks_path = dir.stop_checks();
+    let mut last_stop_check: Option<StopCheckRecord> = None;
     // Whether an evaluation during training ran every episode it asked for.
     let is_whole = |e: &EvaluationTotals| e.episodes == seeds.evaluations.episodes;
     let rule = StoppingRule::of(&training);
@@ -157,6 +166,36 @@ pub fn train_distributed(
         // Only a whole evaluation can reach the target (one that ended early
         // could not have).
         if evaluation.is_some_and(|e| is_whole(&e) && rule.is_met(&e)) {
+            if let Some(check) = &stop_check {
+                let after = |message: String| TrainError::AfterIteration { iteration: m.iteration, message };
+                let (points, passed) = check.run(source).map_err(|e| after(e.to_string()))?;
+                let record = StopCheckRecord {
+                    iteration: m.iteration,
+                    env_steps: m.env_steps,
+                    wall_s: start.elapsed().as_secs_f64(),
+                    policy_version: learner.policy_version,
+                    success_rate_bar: training.stop_fixed_scene_success_rate,
+                    points,
+                    passed,
+                };
+                crate::metrics::append_line(&stop_checks_path, &record).map_err(|e| after(e.to_string()))?;
+                tensorboard.write_stop_check(&record)?;
+                let last = record.points.last().expect("a check runs at least one point");
+                tracing::info!(
+                    iteration = m.iteration,
+                    passed,
+                    points = record.points.len(),
+                    of = check.requests().len(),
+                    last_scene = ?last.request.scene,
+                    last_successes = last.result.successes(),
+                    last_episodes = last.result.episodes,
+                    "the report's scene checked before the stop"
+                );
+                last_stop_check = Some(record);
+                if !passed {
+                    return Ok(ControlFlow::Continue(()));
+                }
+            }
             time_to_target_s = Some(start.elapsed().as_secs_f64());
             tracing::info!(
                 iteration = m.iteration,
@@ -209,6 +248,7 @@ pub fn train_distributed(
         seeds,
         final_eval,
         stopping_eval,
+        stop_check: last_stop_check,
         transport: source.stats(),
         learner_peak_rss_kb: crate::records::peak_rss_kb(),
     };

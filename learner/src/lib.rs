@@ -36,6 +36,7 @@ pub mod rollout;
 pub mod run;
 pub mod run_dir;
 pub mod soak;
+pub mod stop_check;
 pub mod tensorboard;
 pub mod toy;
 pub mod trainer;

@@ -78,6 +78,12 @@ pub struct Summary {
     /// luck, the final one is not. Null if none ran whole.
     #[serde(default)]
     pub stopping_eval: Option<EvaluationTotals>,
+    /// The last check of the report's scene before a stop
+    /// (`training.stop_fixed_scene_frictions`; `DIR/stop_checks.jsonl` has
+    /// them all): the one that let the run stop when the target was
+    /// reached. Absent when none ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_check: Option<crate::stop_check::StopCheckRecord>,
     /// What the transport counted: batches used and dropped, retries, shares
     /// of dead actors handed on (this process's run only, not before a resume).
     pub transport: IpcStats,

@@ -147,7 +147,8 @@ pub enum EvaluationStop {
     /// ([`EvaluationTotals::can_still_clear`]): "target reached or not" comes
     /// out as it would with every episode run.
     OnceUnreachable {
-        /// `training.target_success_rate` and `training.target_confidence_z`.
+        /// `training.target_success_rate` and `training.target_confidence_z`
+        /// (the stop's check of the report's scene: its bar, on the point estimate).
         rule: StoppingRule,
     },
 }

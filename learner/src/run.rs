@@ -135,6 +135,7 @@ pub fn train_until(
         metrics::rewrite(&dir.metrics(), &history)?;
         metrics::retain_up_to(&dir.batches(), learner.iteration)?;
         metrics::retain_up_to(&dir.evaluations(), learner.iteration)?;
+        metrics::retain_up_to(&dir.stop_checks(), learner.iteration)?;
         tensorboard::retain_up_to(&dir.tensorboard(), learner.env_steps)?;
         tracing::info!(checkpoint = %latest.display(), iteration = learner.iteration, "resuming");
         (learner, history)

@@ -10,6 +10,9 @@
 //!   at most `training.max_policy_lag` versions older; their transitions add
 //!   up to the iteration's samples.
 //! - `evaluations.jsonl`: strictly increasing iterations, none after n.
+//! - `stop_checks.jsonl` (the checks of the report's scene before a stop):
+//!   strictly increasing iterations, each one of an evaluation's; when the
+//!   run reached its target, the last one passed, at iteration n.
 //! - `checkpoints/`: every complete checkpoint loads under the config and
 //!   agrees with `metrics.jsonl` at its iteration; when the run ended
 //!   (`summary.json`), the newest is at iteration n.
@@ -27,6 +30,7 @@ use crate::checkpoint::{self, CheckpointLoadError};
 use crate::metrics::{self, BatchesRecord, IterationMetrics, MetricsError};
 use crate::records::{StopReason, Summary};
 use crate::run_dir::{RunDir, RunRecordError, RunRecordFile};
+use crate::stop_check::StopCheckRecord;
 
 /// What a consistent run directory holds.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -59,6 +63,10 @@ pub struct RunCheck {
     pub batch_latency_ms_p99: Option<f64>,
     /// Evaluations recorded.
     pub evaluations: u64,
+    /// Checks of the report's scene before a stop recorded (`stop_checks.jsonl`).
+    pub stop_checks: u64,
+    /// Of those, the ones that passed.
+    pub stop_checks_passed: u64,
     /// Complete checkpoints on disk.
     pub checkpoints: u64,
     /// Iteration of the newest checkpoint.
@@ -136,8 +144,11 @@ pub fn verify_run(run_dir: &Path, config: &Config) -> Result<RunCheck, VerifyErr
     check_metrics(&dir.metrics(), &history)?;
     let tally = check_batches(&dir.batches(), &history, config)?;
     let n = history.len() as u64;
-    let evaluations = check_evaluations(&dir.evaluations(), n)?;
+    let evaluated = check_evaluations(&dir.evaluations(), n)?;
     let summary = read_summary(&dir.summary())?;
+    let reached = summary.as_ref().is_some_and(|s| s.stop_reason == StopReason::TargetReached);
+    let checked = !config.training.stop_fixed_scene_frictions.is_empty();
+    let checks = check_stop_checks(&dir.stop_checks(), &evaluated, n, reached && checked)?;
     let finished = summary.is_some();
     let all = checkpoint::list(&dir.checkpoints());
     for (iteration, json, _) in &all {
@@ -175,7 +186,9 @@ pub fn verify_run(run_dir: &Path, config: &Config) -> Result<RunCheck, VerifyErr
         replayed_batches: tally.replayed,
         batch_latency_ms_p50: percentile(&tally.latencies_ms, 0.50),
         batch_latency_ms_p99: percentile(&tally.latencies_ms, 0.99),
-        evaluations,
+        evaluations: evaluated.len() as u64,
+        stop_checks: checks.len() as u64,
+        stop_checks_passed: checks.iter().filter(|c| c.passed).count() as u64,
         checkpoints: all.len() as u64,
         newest_checkpoint,
         finished,
@@ -308,18 +321,115 @@ fn check_batches(path: &Path, history: &[IterationMetrics], config: &Config) -> 
     Ok(BatchTally { batches: total, ports, actor_ids: ids.len() as u64, replayed, latencies_ms })
 }
 
-fn check_evaluations(path: &Path, n: u64) -> Result<u64, VerifyError> {
+/// The iterations of `evaluations.jsonl`'s records, checked.
+fn check_evaluations(path: &Path, n: u64) -> Result<Vec<u64>, VerifyError> {
     let records: Vec<serde_json::Value> = metrics::read_lines(path)?;
-    let mut last = 0u64;
+    let mut iterations = Vec::with_capacity(records.len());
     for v in &records {
         let iteration = v.get("iteration").and_then(serde_json::Value::as_u64).unwrap_or(0);
+        let last = iterations.last().copied().unwrap_or(0);
         if iteration <= last || iteration > n {
             return Err(inconsistent(
                 path,
                 format!("evaluation after iteration {iteration} follows one after {last} (run of {n} iterations)"),
             ));
         }
-        last = iteration;
+        iterations.push(iteration);
     }
-    Ok(records.len() as u64)
+    Ok(iterations)
+}
+
+/// `stop_checks.jsonl`'s records, checked against the evaluations'
+/// iterations `evaluated` and the run's `n` iterations; `reached`: the run
+/// reached its target with a check configured, so its last check passed.
+fn check_stop_checks(
+    path: &Path,
+    evaluated: &[u64],
+    n: u64,
+    reached: bool,
+) -> Result<Vec<StopCheckRecord>, VerifyError> {
+    let checks: Vec<StopCheckRecord> = metrics::read_lines(path)?;
+    let mut last = 0u64;
+    for c in &checks {
+        if c.iteration <= last || c.iteration > n {
+            return Err(inconsistent(
+                path,
+                format!("check after iteration {} follows one after {last} (run of {n} iterations)", c.iteration),
+            ));
+        }
+        if evaluated.binary_search(&c.iteration).is_err() {
+            return Err(inconsistent(
+                path,
+                format!("check after iteration {}, where evaluations.jsonl has no evaluation", c.iteration),
+            ));
+        }
+        last = c.iteration;
+    }
+    if reached && checks.is_empty() {
+        return Err(inconsistent(
+            path,
+            format!(
+                "the run reached its target at iteration {n} with training.stop_fixed_scene_frictions set, \
+                 but no check of the report's scene is recorded"
+            ),
+        ));
+    }
+    if let Some(c) = checks.last().filter(|_| reached) {
+        if !c.passed || c.iteration != n {
+            return Err(inconsistent(
+                path,
+                format!(
+                    "the run reached its target at iteration {n}, but the last check (iteration {}) {}",
+                    c.iteration,
+                    if c.passed { "is not at the end" } else { "failed" }
+                ),
+            ));
+        }
+    }
+    Ok(checks)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check_at(iteration: u64, passed: bool) -> StopCheckRecord {
+        StopCheckRecord {
+            iteration,
+            env_steps: iteration * 100,
+            wall_s: 1.0,
+            policy_version: iteration,
+            success_rate_bar: 1.0,
+            points: Vec::new(),
+            passed,
+        }
+    }
+
+    /// `checks` written as `stop_checks.jsonl` in `dir`, then checked.
+    fn verify(dir: &Path, checks: &[StopCheckRecord], evaluated: &[u64], n: u64, reached: bool) -> Result<u64, String> {
+        let path = dir.join("stop_checks.jsonl");
+        let _ = std::fs::remove_file(&path);
+        for c in checks {
+            metrics::append_line(&path, c).unwrap();
+        }
+        check_stop_checks(&path, evaluated, n, reached).map(|c| c.len() as u64).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn a_run_that_stopped_on_a_failed_or_missing_check_is_inconsistent() {
+        let dir = tempfile::tempdir().unwrap();
+        let good = [check_at(10, false), check_at(20, true)];
+        assert_eq!(verify(dir.path(), &good, &[10, 20], 20, true), Ok(2));
+        assert_eq!(verify(dir.path(), &good[..1], &[10, 20], 20, false), Ok(1), "a run that trained on");
+        let err = verify(dir.path(), &[check_at(10, true), check_at(20, false)], &[10, 20], 20, true).unwrap_err();
+        assert!(err.contains("stop_checks.jsonl") && err.contains("last check (iteration 20) failed"), "{err}");
+        let err = verify(dir.path(), &good[..1], &[10, 20], 20, true).unwrap_err();
+        assert!(err.contains("last check (iteration 10)"), "{err}");
+        let err = verify(dir.path(), &[], &[10, 20], 20, true).unwrap_err();
+        assert!(err.contains("no check of the report's scene is recorded"), "{err}");
+        let err = verify(dir.path(), &[check_at(15, true)], &[10, 20], 20, false).unwrap_err();
+        assert!(err.contains("iteration 15") && err.contains("no evaluation"), "{err}");
+        let err = verify(dir.path(), &[check_at(20, false), check_at(10, false)], &[10, 20], 20, false).unwrap_err();
+        assert!(err.contains("follows one after 20"), "{err}");
+    }
 }

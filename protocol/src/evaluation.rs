@@ -15,10 +15,35 @@ use serde::{Deserialize, Serialize};
 use crate::config::TrainingConfig;
 use crate::seeds::SeedSet;
 
+/// Where an evaluation's episodes stand.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum EvaluationScene {
+    /// Drawn as the actor's config draws evaluations (its `[randomisation]`
+    /// judged ranges, or its one scene without them).
+    #[default]
+    Drawn,
+    /// The report's scene ([`Config::at_fixed_scene`](crate::config::Config::at_fixed_scene))
+    /// with the cuboid–collar friction coefficient at this μ
+    /// (dimensionless; the desk pair as the config has it), as
+    /// `actor sweep --fixed-scene` sets it.
+    FixedScene {
+        /// The cuboid–end-effector friction coefficient.
+        end_effector_friction: f64,
+    },
+}
+
+impl EvaluationScene {
+    /// Whether the episodes are drawn (what every request was before fixed scenes existed).
+    pub fn is_drawn(&self) -> bool {
+        matches!(self, Self::Drawn)
+    }
+}
+
 /// Which episodes an evaluation runs: indices `first_episode..first_episode +
-/// episodes` of a seed set. Several actors split one evaluation into
-/// contiguous ranges and together run exactly the episodes one actor would.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// episodes` of a seed set, in `scene`. Several actors split one evaluation
+/// into contiguous ranges and together run exactly the episodes one actor would.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EvaluationRequest {
     /// The seed set.
@@ -27,12 +52,15 @@ pub struct EvaluationRequest {
     pub first_episode: u64,
     /// How many episodes.
     pub episodes: u64,
+    /// Where they stand (absent in records: drawn).
+    #[serde(default, skip_serializing_if = "EvaluationScene::is_drawn")]
+    pub scene: EvaluationScene,
 }
 
 impl EvaluationRequest {
     /// Episodes `0..episodes` of `seeds`.
     pub fn first(seeds: SeedSet, episodes: u64) -> Self {
-        Self { seeds, first_episode: 0, episodes }
+        Self { seeds, first_episode: 0, episodes, scene: EvaluationScene::Drawn }
     }
 
     /// Every evaluation during a run of `training` (the stopping rule's):
@@ -49,6 +77,18 @@ impl EvaluationRequest {
     /// (`actor ceiling`) both use.
     pub fn final_evaluation(training: &TrainingConfig) -> Self {
         Self::first(SeedSet::final_evaluation(training.eval_seed), training.final_eval_episodes)
+    }
+
+    /// The stop's check of the report's scene at collar friction
+    /// `end_effector_friction` in a run of `training`: episodes
+    /// `0..training.stop_fixed_scene_episodes` of
+    /// `SeedSet::fixed_scene_stopping(eval_seed)`, the same seeds at every μ
+    /// (as a sweep has them).
+    pub fn fixed_scene_stopping(training: &TrainingConfig, end_effector_friction: f64) -> Self {
+        Self {
+            scene: EvaluationScene::FixedScene { end_effector_friction },
+            ..Self::first(SeedSet::fixed_scene_stopping(training.eval_seed), training.stop_fixed_scene_episodes)
+        }
     }
 
     /// The seed of the request's `i`-th episode (`i < episodes`).
@@ -289,6 +329,28 @@ impl TryFrom<EvaluationJson> for EvaluationTotals {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Drawn requests are written as before fixed scenes existed (records
+    /// of older runs read back the same), a fixed one carries its μ.
+    #[test]
+    fn a_drawn_request_is_written_without_a_scene_and_a_fixed_one_with_its_friction() {
+        let training = crate::config::Config::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/robust.toml"),
+        )
+        .expect("robust.toml loads")
+        .training;
+        let drawn = EvaluationRequest::stopping(&training);
+        let json = serde_json::to_value(drawn).unwrap();
+        assert!(json.get("scene").is_none(), "{json}");
+        assert_eq!(serde_json::from_value::<EvaluationRequest>(json).unwrap(), drawn);
+        let fixed = EvaluationRequest::fixed_scene_stopping(&training, 0.9);
+        assert_eq!(fixed.scene, EvaluationScene::FixedScene { end_effector_friction: 0.9 });
+        assert_eq!(fixed.episodes, training.stop_fixed_scene_episodes);
+        assert_ne!(fixed.seeds, drawn.seeds, "the check's seeds are not the stopping evaluations'");
+        let json = serde_json::to_value(fixed).unwrap();
+        assert_eq!(json["scene"]["fixed_scene"]["end_effector_friction"], 0.9, "{json}");
+        assert_eq!(serde_json::from_value::<EvaluationRequest>(json).unwrap(), fixed);
+    }
 
     /// Wilson's lower bound against values worked out by hand from the
     /// formula (z = 1.96): 190 of 200 → 0.91042, 200 of 200 → 0.98115,

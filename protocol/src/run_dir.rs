@@ -76,6 +76,12 @@ impl RunDir {
         self.root.join("evaluations.jsonl")
     }
 
+    /// `stop_checks.jsonl`: the stop's checks of the report's scene
+    /// (`training.stop_fixed_scene_frictions`), one line each.
+    pub fn stop_checks(&self) -> PathBuf {
+        self.root.join("stop_checks.jsonl")
+    }
+
     /// `summary.json`.
     pub fn summary(&self) -> PathBuf {
         self.root.join("summary.json")

@@ -54,7 +54,8 @@ impl SeedPurpose {
 }
 
 /// A set of episode seeds: a purpose, a base seed (a config value or a
-/// command-line seed) and a stream (the actor id for training, else 0).
+/// command-line seed) and a stream (the actor id for training, 1 for the
+/// stop's check of the report's scene, else 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SeedSet {
@@ -62,7 +63,8 @@ pub struct SeedSet {
     pub purpose: SeedPurpose,
     /// The base seed.
     pub base_seed: u64,
-    /// The stream within the base seed (training: the actor id).
+    /// The stream within the base seed (training: the actor id; the stop's
+    /// check of the report's scene: 1).
     pub stream: u64,
 }
 
@@ -80,6 +82,14 @@ impl SeedSet {
     /// versions on the same starts.
     pub fn evaluation(eval_seed: u64) -> Self {
         Self { purpose: SeedPurpose::Evaluation, base_seed: eval_seed, stream: 0 }
+    }
+
+    /// The stop's check of the report's scene
+    /// (`training.stop_fixed_scene_frictions`), from `training.eval_seed`:
+    /// a stopping decision's set, so of the evaluation purpose, in its own
+    /// stream (1) so that its episodes are not the stopping evaluations'.
+    pub fn fixed_scene_stopping(eval_seed: u64) -> Self {
+        Self { purpose: SeedPurpose::Evaluation, base_seed: eval_seed, stream: 1 }
     }
 
     /// The final evaluation, from `training.eval_seed`: disjoint from
@@ -133,6 +143,7 @@ mod tests {
     fn no_two_episodes_of_a_run_share_a_seed() {
         let mut sets: Vec<(SeedSet, u64)> = (0..8).map(|a| (SeedSet::training(7, a), 20_000)).collect();
         sets.push((SeedSet::evaluation(1000), 1000));
+        sets.push((SeedSet::fixed_scene_stopping(1000), 1000));
         sets.push((SeedSet::final_evaluation(1000), 1000));
         sets.push((SeedSet::study(7), 1000));
         // The same base seed for training and evaluation must not matter either.

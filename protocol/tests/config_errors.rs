@@ -165,6 +165,27 @@ fn both_presets_load_and_the_training_section_is_checked() {
     assert!(err.contains("training.target_confidence_z") && err.contains("[0, 5]"), "{err}");
 }
 
+/// The stop's check of the report's scene: each friction a coefficient in
+/// [0, 2]; with any friction, at least one episode per point and a bar in
+/// [0, 1]; an empty list needs neither (report.toml's 0 episodes load).
+#[test]
+fn a_stop_check_of_the_report_scene_out_of_range_is_refused_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let with_check = |frictions: &str, episodes: &str, bar: &str| {
+        report_text()
+            .replace("stop_fixed_scene_frictions = []", &format!("stop_fixed_scene_frictions = {frictions}"))
+            .replace("stop_fixed_scene_episodes = 0", &format!("stop_fixed_scene_episodes = {episodes}"))
+            .replace("stop_fixed_scene_success_rate = 1.0", &format!("stop_fixed_scene_success_rate = {bar}"))
+    };
+    load_variant(dir.path(), &with_check("[0.2, 0.9]", "10", "1.0")).expect("a check in range loads");
+    let err = load_variant(dir.path(), &with_check("[0.2, 2.5]", "10", "1.0")).unwrap_err().to_string();
+    assert!(err.contains("training.stop_fixed_scene_frictions") && err.contains("[0, 2]"), "{err}");
+    let err = load_variant(dir.path(), &with_check("[0.2]", "0", "1.0")).unwrap_err().to_string();
+    assert!(err.contains("training.stop_fixed_scene_episodes") && err.contains("[1, 1000000]"), "{err}");
+    let err = load_variant(dir.path(), &with_check("[0.2]", "10", "1.5")).unwrap_err().to_string();
+    assert!(err.contains("training.stop_fixed_scene_success_rate") && err.contains("[0, 1]"), "{err}");
+}
+
 /// `[ceiling]`: its schedules must stay within the action limits (they
 /// would be clipped otherwise), and its ranges must be ranges.
 #[test]

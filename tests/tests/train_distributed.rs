@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use grasp_protocol::evaluation::EvaluationRequest;
+use grasp_protocol::evaluation::{EvaluationRequest, EvaluationScene};
 use grasp_protocol::run_dir::RunDir;
 use grasp_protocol::seeds::SeedSet;
 use grasp_protocol::transport::namespace::RunEndMark;
@@ -343,16 +343,23 @@ fn one_actor_with_fixed_seeds_gives_the_same_metrics_twice() {
     assert_eq!(first.2, second.2, "the final evaluation must be the same");
 }
 
+/// A learner and actor 0 train run `name` of `config` to its end in
+/// `dir/run`, which is returned.
+fn train_with_one_actor(dir: &Path, name: &str, config: &Path) -> PathBuf {
+    let run = unique_run_id(name);
+    let run_dir = dir.join("run");
+    let l = learner(config, &run, &run_dir);
+    let a = actor(config, &run, 0);
+    finish("learner", l);
+    finish("actor", a);
+    run_dir
+}
+
 /// One actor, fixed seeds, the tiny config with `overrides`: metrics.jsonl
 /// without timings, evaluations.jsonl without wall time, and summary.json.
 fn run_with(dir: &Path, name: &str, overrides: &[(&str, &str)]) -> (Vec<Value>, Vec<Value>, Value) {
     let config = tiny_training_config(dir, overrides);
-    let run = unique_run_id(name);
-    let run_dir = dir.join("run");
-    let l = learner(&config, &run, &run_dir);
-    let a = actor(&config, &run, 0);
-    finish("learner", l);
-    finish("actor", a);
+    let run_dir = train_with_one_actor(dir, name, &config);
     let read = |file: std::path::PathBuf, drop: &str| -> Vec<Value> {
         std::fs::read_to_string(file)
             .unwrap()
@@ -508,4 +515,83 @@ fn two_actors_with_policy_lag_2_and_no_correction_train_on_older_samples_and_the
 #[test]
 fn two_actors_with_policy_lag_2_and_vtrace_train_on_older_samples_and_the_run_holds_together() {
     lagged_run_ends_normally_and_holds_together("lag2-vtrace", "vtrace");
+}
+
+/// One actor, the tiny config with the stop's check of the report's scene
+/// at μ 0.5 and 0.9 (3 episodes each, in parts of 1; the drawn rule met
+/// by any evaluation)
+/// and the check's bar `bar`: the run's `stop_checks.jsonl` and
+/// `summary.json`, after `learner verify-run` found the directory consistent.
+fn run_with_stop_check(dir: &Path, name: &str, bar: &str) -> (Vec<Value>, Value) {
+    let config = tiny_training_config(
+        dir,
+        &[
+            ("ppo.total_iterations", "4"),
+            ("training.target_success_rate", "0.0"),
+            ("training.stop_fixed_scene_frictions", "[0.5, 0.9]"),
+            ("training.stop_fixed_scene_episodes", "3"),
+            ("training.stop_fixed_scene_success_rate", bar),
+            // One episode per part: a point can end after any episode.
+            ("training.eval_part_episodes", "1"),
+        ],
+    );
+    let run_dir = train_with_one_actor(dir, name, &config);
+    let verify = run_with_watchdog(
+        Command::new(binary("learner")).arg("verify-run").arg("--config").arg(&config).arg("--run-dir").arg(&run_dir),
+        LIMIT,
+    );
+    let stdout = String::from_utf8_lossy(&verify.stdout);
+    assert!(verify.status.success(), "verify-run: {stdout}\n{}", String::from_utf8_lossy(&verify.stderr));
+    let text = std::fs::read_to_string(RunDir::new(&run_dir).stop_checks()).expect("stop_checks.jsonl was written");
+    let checks = text.lines().map(|l| serde_json::from_str(l).expect("a check record")).collect();
+    (checks, summary(&run_dir))
+}
+
+/// The seeds and scene of a check's point `p`: the report's scene at `mu`,
+/// the check's own seed set (report.toml's `eval_seed` 1000; never a drawn
+/// evaluation's).
+fn assert_point_is_the_report_scene_at(p: &Value, mu: f64) {
+    let request: EvaluationRequest = serde_json::from_value(p["request"].clone()).expect("a request");
+    assert_eq!(request.scene, EvaluationScene::FixedScene { end_effector_friction: mu }, "{p}");
+    assert_eq!(request.seeds, SeedSet::fixed_scene_stopping(1000), "{p}");
+    assert_ne!(request.seeds, SeedSet::evaluation(1000), "{p}");
+}
+
+#[test]
+fn a_stop_whose_check_of_the_report_scene_fails_trains_on_and_each_check_ends_at_its_first_miss() {
+    let dir = tempfile::tempdir().unwrap();
+    let (checks, summary) = run_with_stop_check(dir.path(), "stopcheck-fail", "1.0");
+    // The tiny policy picks nothing: every evaluation meets the drawn rule
+    // (0.0) and every check fails at its first point's first episode.
+    assert_eq!(summary["stop_reason"], "max_iterations", "{summary}");
+    assert_eq!(summary["iterations"], 4);
+    assert_eq!(checks.len(), 2, "one check after each evaluation (iterations 2 and 4): {checks:?}");
+    for (c, iteration) in checks.iter().zip([2, 4]) {
+        assert_eq!(c["iteration"], iteration, "{c}");
+        assert_eq!(c["passed"], false, "{c}");
+        let points = c["points"].as_array().unwrap();
+        assert_eq!(points.len(), 1, "the check ends at the first point that fails: {c}");
+        assert_eq!(points[0]["passed"], false, "{c}");
+        assert_eq!(points[0]["result"]["episodes"], 1, "the point ends at its first miss: {c}");
+        assert_point_is_the_report_scene_at(&points[0], 0.5);
+    }
+    assert_eq!(summary["stop_check"], checks[1], "the summary keeps the last check");
+}
+
+#[test]
+fn a_stop_whose_check_of_the_report_scene_passes_stops_the_run_after_every_point_ran_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let (checks, summary) = run_with_stop_check(dir.path(), "stopcheck-pass", "0.0");
+    assert_eq!(summary["stop_reason"], "target_reached", "{summary}");
+    assert_eq!(summary["iterations"], 2, "the first evaluation and its check stop the run");
+    assert_eq!(checks.len(), 1, "{checks:?}");
+    let c = &checks[0];
+    assert_eq!(c["passed"], true, "{c}");
+    let points = c["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2, "{c}");
+    for (p, mu) in points.iter().zip([0.5, 0.9]) {
+        assert_eq!(p["result"]["episodes"], 3, "every episode runs: {p}");
+        assert_point_is_the_report_scene_at(p, mu);
+    }
+    assert_eq!(summary["stop_check"], *c);
 }

@@ -27,6 +27,14 @@ pub struct UnservableDraws {
     pub fixed_scene_fallbacks: u64,
 }
 
+impl UnservableDraws {
+    /// Adds `other`'s counts to these.
+    pub fn add(&mut self, other: &UnservableDraws) {
+        self.redraws += other.redraws;
+        self.fixed_scene_fallbacks += other.fixed_scene_fallbacks;
+    }
+}
+
 impl Environment {
     /// Starts a new episode. The same `seed` gives the same episode, bit for
     /// bit: its draw ([`EpisodeDraw`](crate::env::EpisodeDraw): the scene's parameters, the cuboid's

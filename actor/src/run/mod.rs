@@ -475,6 +475,7 @@ impl<S: StepSource> Actor<S> {
             request_id,
             policy_version = version,
             seeds = ?request.seeds,
+            scene = ?request.scene,
             first_episode = request.first_episode,
             episodes = totals.episodes,
             success_rate = totals.success_rate(),

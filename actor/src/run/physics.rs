@@ -10,12 +10,14 @@
 //! (`Environment::for_training`: `Config::for_training`, and a share of
 //! episodes at the nominal geometry), evaluations from the judged ones; a
 //! share of training episodes may replay an earlier one's failed draw
-//! ([`FailedDraws`]). With
+//! ([`FailedDraws`]). An evaluation of the report's scene
+//! ([`EvaluationScene::FixedScene`], the stop's check) runs in a third
+//! environment, built for its friction. With
 //! `--record FILE` every fragment is also appended to a recording
 //! ([`crate::recording`]) that `actor replay` plays back.
 
 use grasp_protocol::config::{Config, ACTION_DIM, MAX_OBSERVATION_DIM};
-use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest, EvaluationTotals};
+use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationRequest, EvaluationScene, EvaluationTotals};
 use grasp_protocol::policy::{gaussian_log_prob, PolicyScratch, PolicySnapshot};
 use grasp_protocol::seeds::SeedSet;
 use grasp_protocol::transport::{BatchWriter, EpisodeSummary, StepEnd};
@@ -38,6 +40,11 @@ pub struct Physics {
     actor_id: u32,
     env: Environment,
     eval_env: Option<Environment>,
+    /// The report's scene at the collar friction it was built for (μ), for
+    /// [`EvaluationScene::FixedScene`] requests; rebuilt when μ changes.
+    fixed_scene_env: Option<(f64, Environment)>,
+    /// What the fixed-scene environments replaced so far counted.
+    replaced_unservable: UnservableDraws,
     scratch: PolicyScratch,
     rng: ChaCha8Rng,
     training_seeds: SeedSet,
@@ -78,6 +85,8 @@ impl Physics {
             actor_id,
             env,
             eval_env: None,
+            fixed_scene_env: None,
+            replaced_unservable: UnservableDraws::default(),
             scratch: PolicyScratch::default(),
             rng,
             training_seeds,
@@ -115,12 +124,28 @@ impl Physics {
         self.env.reset(self.episode_start.seed);
     }
 
-    /// The environment evaluations and renders run in (built on first use).
+    /// The environment drawn evaluations and renders run in (built on first use).
     fn eval_env(&mut self) -> Result<&mut Environment, ActorRunError> {
         Ok(match &mut self.eval_env {
             Some(env) => env,
             slot => slot.insert(Environment::new(&self.config)?),
         })
+    }
+
+    /// The environment of evaluations and renders in `scene`: the drawn
+    /// one, or the report's scene at the requested collar friction
+    /// ([`crate::sweep::at_scene`], as `actor sweep --fixed-scene` builds it).
+    fn scene_env(&mut self, scene: EvaluationScene) -> Result<&mut Environment, ActorRunError> {
+        let EvaluationScene::FixedScene { end_effector_friction } = scene else {
+            return self.eval_env();
+        };
+        if self.fixed_scene_env.as_ref().is_none_or(|(mu, _)| *mu != end_effector_friction) {
+            let env = Environment::new(&crate::sweep::at_scene(&self.config, scene))?;
+            if let Some((_, old)) = self.fixed_scene_env.replace((end_effector_friction, env)) {
+                self.replaced_unservable.add(&old.unservable_draws());
+            }
+        }
+        Ok(&mut self.fixed_scene_env.as_mut().expect("built above").1)
     }
 }
 
@@ -210,7 +235,7 @@ impl StepSource for Physics {
         policy: PolicySnapshot,
         request: &EvaluationRequest,
     ) -> Result<EvaluationTotals, ActorRunError> {
-        let env = self.eval_env()?;
+        let env = self.scene_env(request.scene)?;
         let mut learned = LearnedPolicy::from_snapshot(policy);
         Ok(evaluate(env, &mut learned, request, None).expect("evaluation without a trace does no I/O"))
     }
@@ -223,7 +248,7 @@ impl StepSource for Physics {
         let period = self.config.physics.control_period_s;
         let render_config = self.config.render.clone();
         let actor_id = self.actor_id;
-        let env = self.eval_env()?;
+        let env = self.scene_env(request.scene)?;
         let mut learned = LearnedPolicy::from_snapshot(policy);
         let mut recorder = Recorder::new();
         evaluate_observed(env, &mut learned, request, &mut [&mut recorder])
@@ -243,10 +268,10 @@ impl StepSource for Physics {
 
     fn unservable_draws(&self) -> UnservableDraws {
         let mut unservable = self.env.unservable_draws();
-        if let Some(e) = &self.eval_env {
-            let u = e.unservable_draws();
-            unservable.redraws += u.redraws;
-            unservable.fixed_scene_fallbacks += u.fixed_scene_fallbacks;
+        unservable.add(&self.replaced_unservable);
+        let others = [self.eval_env.as_ref(), self.fixed_scene_env.as_ref().map(|(_, e)| e)];
+        for e in others.into_iter().flatten() {
+            unservable.add(&e.unservable_draws());
         }
         unservable
     }
@@ -257,6 +282,7 @@ mod tests {
     use std::path::Path;
 
     use grasp_protocol::config::Config;
+    use grasp_protocol::evaluation::EvaluationScene;
     use grasp_protocol::seeds::SeedSet;
 
     use super::Physics;
@@ -340,6 +366,32 @@ mod tests {
                 !at_nominal_geometry(&config, &path, eval.draw()),
                 "evaluation episode {i} stood at the nominal scene"
             );
+        }
+    }
+
+    /// A request of the report's scene (the stop's check) stands at the
+    /// nominal geometry with the collar at the requested μ, whatever the
+    /// judged range; drawn requests after it still draw the judged range.
+    #[test]
+    fn a_fixed_scene_evaluation_stands_at_the_report_scene_with_the_requested_collar_friction() {
+        let config = apart();
+        let path = nominal_path(&config);
+        let mut physics = Physics::new(&config, 0, 7, None).expect("the source builds");
+        let seeds = SeedSet::fixed_scene_stopping(1000);
+        for mu in [0.9, 0.5, 0.9] {
+            let env = physics.scene_env(EvaluationScene::FixedScene { end_effector_friction: mu }).unwrap();
+            for i in 0..20 {
+                env.reset(seeds.episode_seed(i));
+                let draw = env.draw();
+                assert_eq!(draw.end_effector_friction, mu, "episode {i}");
+                assert!(at_nominal_geometry(&config, &path, draw), "episode {i} at μ {mu}: {draw:?}");
+            }
+        }
+        let drawn = physics.scene_env(EvaluationScene::Drawn).unwrap();
+        for i in 0..20 {
+            drawn.reset(seeds.episode_seed(i));
+            let mu = drawn.draw().end_effector_friction;
+            assert!((0.2..=0.3).contains(&mu), "drawn episode {i} drew the collar's μ {mu}");
         }
     }
 

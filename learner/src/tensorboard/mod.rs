@@ -114,6 +114,19 @@ impl TensorBoard {
         self.write_scalars(e.env_steps, &evaluation_scalars(e))
     }
 
+    /// A check of the report's scene before a stop, at the step of the
+    /// iteration it followed: `stop_check/passed` (0 or 1),
+    /// `stop_check/points` (how many ran) and `stop_check/episodes`.
+    pub fn write_stop_check(&mut self, c: &crate::stop_check::StopCheckRecord) -> Result<(), TensorBoardError> {
+        let episodes: u64 = c.points.iter().map(|p| p.result.episodes).sum();
+        let scalars = [
+            ("stop_check/passed".to_owned(), f64::from(u8::from(c.passed))),
+            ("stop_check/points".to_owned(), c.points.len() as f64),
+            ("stop_check/episodes".to_owned(), episodes as f64),
+        ];
+        self.write_scalars(c.env_steps, &scalars)
+    }
+
     /// The final evaluation, at the run's last step `env_steps`.
     pub fn write_final_evaluation(&mut self, env_steps: u64, e: &EvaluationTotals) -> Result<(), TensorBoardError> {
         self.write_scalars(env_steps, &final_evaluation_scalars(e))

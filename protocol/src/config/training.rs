@@ -49,6 +49,21 @@ pub struct TrainingConfig {
     /// 200 episodes that reads 0.95 holds a policy whose rate may well be
     /// 0.92: with z > 0 a lucky evaluation stops the run less often.
     pub target_confidence_z: f64,
+    /// The report's scene must be picked too before a run stops: once a
+    /// stopping evaluation meets the rule above, the same weights run
+    /// `stop_fixed_scene_episodes` episodes of the report's scene
+    /// ([`Config::at_fixed_scene`](super::Config::at_fixed_scene)) at each
+    /// of these cuboid–collar friction coefficients (dimensionless, the
+    /// sweep's μ), and the run stops only if every one picks at least
+    /// `stop_fixed_scene_success_rate`. Empty: no such check (the stop is
+    /// the rule above alone).
+    pub stop_fixed_scene_frictions: Vec<f64>,
+    /// Episodes of the report's scene at each of `stop_fixed_scene_frictions`
+    /// (the same seeds at every μ, a set no other evaluation uses).
+    pub stop_fixed_scene_episodes: u64,
+    /// The success rate each point of the check must reach (the point
+    /// estimate: 1 = every episode).
+    pub stop_fixed_scene_success_rate: f64,
     /// Seed of the actors' sampling noise and training episodes; actor `i`
     /// draws from its own stream of it (`actor run --seed` overrides it).
     pub actor_seed: u64,
@@ -79,6 +94,13 @@ impl Validate for TrainingConfig {
         int_in_range(p, "final_eval_episodes", self.final_eval_episodes, 1, 1_000_000)?;
         in_range(p, "target_success_rate", self.target_success_rate, 0.0, 2.0)?;
         in_range(p, "target_confidence_z", self.target_confidence_z, 0.0, 5.0)?;
+        for &friction in &self.stop_fixed_scene_frictions {
+            in_range(p, "stop_fixed_scene_frictions", friction, 0.0, 2.0)?;
+        }
+        if !self.stop_fixed_scene_frictions.is_empty() {
+            int_in_range(p, "stop_fixed_scene_episodes", self.stop_fixed_scene_episodes, 1, 1_000_000)?;
+            in_range(p, "stop_fixed_scene_success_rate", self.stop_fixed_scene_success_rate, 0.0, 1.0)?;
+        }
         in_range(p, "collect_retry_s", self.collect_retry_s, 0.1, 3600.0)?;
         in_range(p, "learner_gone_timeout_s", self.learner_gone_timeout_s, 0.1, 86_400.0)?;
         in_range(p, "run_ended_grace_s", self.run_ended_grace_s, 0.0, self.learner_gone_timeout_s)?;

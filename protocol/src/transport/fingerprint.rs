@@ -52,7 +52,7 @@ pub fn protocol_fingerprint(preset: ObservationPreset) -> u64 {
     layout!(NormaliserStats; count, clip, epsilon, enabled, reserved, mean, var);
     layout!(WeightsHeader; fingerprint, policy_version, weight_layout, weight_count, normaliser, loan_time_ns);
     layout!(ControlMessage; fingerprint, sequence, kind, actor_id, policy_version, count, request_id, first_episode,
-        seed_base, seed_stream, seed_purpose, reserved);
+        seed_base, seed_stream, seed_purpose, scene, end_effector_friction);
     layout!(EndCounts; success, fell, time_limit, physics_blow_up, invalid_action);
     layout!(EvaluationTotals; episodes, return_sum, length_sum_steps, ends);
     layout!(EvalResult; fingerprint, request_id, policy_version, actor_id, reserved, totals);
@@ -79,12 +79,12 @@ mod tests {
     /// dimension or [`PROTOCOL_VERSION`] fails here until the pin is
     /// updated, so none goes unnoticed.
     const PINNED: [(ObservationPreset, u64); 6] = [
-        (ObservationPreset::Report, 0xe6ba_1d35_0d7b_ccef),
-        (ObservationPreset::Full, 0xaac0_4672_989f_cc1c),
-        (ObservationPreset::Robust, 0x9e11_9817_d003_97df),
-        (ObservationPreset::RobustMotion, 0xc503_fe17_3a0a_0020),
-        (ObservationPreset::RobustMirrored, 0x971e_8e94_f669_7005),
-        (ObservationPreset::RobustHistory, 0x7629_62b2_9816_09e3),
+        (ObservationPreset::Report, 0x10dd_021f_cc71_378a),
+        (ObservationPreset::Full, 0x625c_24eb_14a3_87dd),
+        (ObservationPreset::Robust, 0xc691_4e36_b2ef_bd7a),
+        (ObservationPreset::RobustMotion, 0x8bd3_e455_3ed3_19b9),
+        (ObservationPreset::RobustMirrored, 0xd2ac_aec9_ba11_2688),
+        (ObservationPreset::RobustHistory, 0x942d_2b70_9dfc_e666),
     ];
 
     #[test]
@@ -126,7 +126,7 @@ mod tests {
         );
         assert_eq!(size_of::<NormaliserStats>(), 32 + 8 * MAX_OBSERVATION_DIM);
         assert_eq!(size_of::<WeightsHeader>(), 32 + size_of::<NormaliserStats>() + 8);
-        assert_eq!(size_of::<ControlMessage>(), 80);
+        assert_eq!(size_of::<ControlMessage>(), 88);
         assert_eq!(size_of::<EndCounts>(), 40);
         assert_eq!(size_of::<EvaluationTotals>(), 64);
         assert_eq!(size_of::<EvalResult>(), 32 + 64);

@@ -12,7 +12,7 @@ use crate::transport::services::name;
 use crate::transport::validate::{check_weights, RejectKind};
 
 /// A control message for this actor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Control {
     /// End the run: finish, drop the port, exit 0.
     Stop,
@@ -162,7 +162,18 @@ impl ActorPort {
                         self.stats.rejected.add(RejectKind::Malformed);
                         continue;
                     };
-                    let request = EvaluationRequest { seeds, first_episode: m.first_episode, episodes: m.count };
+                    let Some(scene) = m.evaluation_scene() else {
+                        tracing::warn!(
+                            actor_id = self.actor_id,
+                            ?kind,
+                            scene = m.scene,
+                            end_effector_friction = m.end_effector_friction,
+                            "rejected a request of unknown scene or an invalid friction"
+                        );
+                        self.stats.rejected.add(RejectKind::Malformed);
+                        continue;
+                    };
+                    let request = EvaluationRequest { seeds, first_episode: m.first_episode, episodes: m.count, scene };
                     let (request_id, policy_version) = (m.request_id, m.policy_version);
                     if kind == ControlKind::Render {
                         Control::Render { request_id, policy_version, request }

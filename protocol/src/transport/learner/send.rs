@@ -141,7 +141,7 @@ fn episodes_request(
     policy_version: u64,
     request: &EvaluationRequest,
 ) -> ControlMessage {
-    ControlMessage {
+    let mut message = ControlMessage {
         kind: kind.wire(),
         actor_id,
         policy_version,
@@ -152,5 +152,7 @@ fn episodes_request(
         seed_stream: request.seeds.stream,
         seed_purpose: request.seeds.purpose.wire(),
         ..Default::default()
-    }
+    };
+    message.set_evaluation_scene(request.scene);
+    message
 }

@@ -4,7 +4,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::evaluation::EvaluationTotals;
+use crate::evaluation::{EvaluationScene, EvaluationTotals};
 use crate::seeds::{SeedPurpose, SeedSet};
 
 /// What a [`ControlMessage`] asks for. Values are stable on the wire.
@@ -13,9 +13,10 @@ pub enum ControlKind {
     /// End the run: finish the current step, drop the ports, exit 0.
     Stop,
     /// Run `count` evaluation episodes, indices `first_episode..first_episode + count`
-    /// of the seed set (`seed_purpose`, `seed_base`, `seed_stream`), with the
-    /// deterministic policy of the weights `policy_version`, and answer with
-    /// an [`EvalResult`] carrying `request_id`.
+    /// of the seed set (`seed_purpose`, `seed_base`, `seed_stream`) in the
+    /// scene `scene` (and `end_effector_friction`), with the deterministic
+    /// policy of the weights `policy_version`, and answer with an
+    /// [`EvalResult`] carrying `request_id`.
     Evaluate,
     /// Collect `count` batches with the weights `policy_version` (then wait
     /// for newer weights); `u64::MAX` = keep collecting. Replaces any earlier
@@ -55,8 +56,14 @@ impl ControlKind {
     }
 }
 
+/// [`ControlMessage::scene`]'s value for drawn episodes ([`EvaluationScene::Drawn`]).
+pub const SCENE_DRAWN: u32 = 0;
+/// [`ControlMessage::scene`]'s value for the report's scene at
+/// [`ControlMessage::end_effector_friction`] ([`EvaluationScene::FixedScene`]).
+pub const SCENE_FIXED: u32 = 1;
+
 /// One control message.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("grasp::ControlMessage")]
 #[repr(C)]
 pub struct ControlMessage {
@@ -82,8 +89,12 @@ pub struct ControlMessage {
     pub seed_stream: u64,
     /// Kind-specific: the evaluation's [`SeedPurpose::wire`] value.
     pub seed_purpose: u32,
-    /// Zero; keeps the layout free of implicit padding.
-    pub reserved: u32,
+    /// Kind-specific: where the evaluation's episodes stand, [`SCENE_DRAWN`]
+    /// or [`SCENE_FIXED`].
+    pub scene: u32,
+    /// Kind-specific: the cuboid–collar friction coefficient of a
+    /// [`SCENE_FIXED`] evaluation (dimensionless; 0 otherwise).
+    pub end_effector_friction: f64,
 }
 
 /// The answer to an [`ControlKind::Evaluate`] request, actor → learner:
@@ -116,6 +127,26 @@ impl ControlMessage {
         Some(SeedSet { purpose, base_seed: self.seed_base, stream: self.seed_stream })
     }
 
+    /// The scene of an evaluation or render request (`None` for an unknown
+    /// scene value, or a fixed scene whose friction is not a finite number ≥ 0).
+    pub fn evaluation_scene(&self) -> Option<EvaluationScene> {
+        match self.scene {
+            SCENE_DRAWN => Some(EvaluationScene::Drawn),
+            SCENE_FIXED if self.end_effector_friction.is_finite() && self.end_effector_friction >= 0.0 => {
+                Some(EvaluationScene::FixedScene { end_effector_friction: self.end_effector_friction })
+            }
+            _ => None,
+        }
+    }
+
+    /// Writes `scene` into the message's `scene` and `end_effector_friction`.
+    pub fn set_evaluation_scene(&mut self, scene: EvaluationScene) {
+        (self.scene, self.end_effector_friction) = match scene {
+            EvaluationScene::Drawn => (SCENE_DRAWN, 0.0),
+            EvaluationScene::FixedScene { end_effector_friction } => (SCENE_FIXED, end_effector_friction),
+        };
+    }
+
     /// True if the message is addressed to `actor_id` (or to everyone).
     pub fn is_for(&self, actor_id: u32) -> bool {
         self.actor_id == Self::EVERY_ACTOR || self.actor_id == actor_id
@@ -143,5 +174,22 @@ mod tests {
         }
         assert_eq!(ControlKind::from_wire(0), None);
         assert_eq!(ControlKind::from_wire(5), None, "the next free value is unknown to this build");
+    }
+
+    /// A request's scene survives the wire, and a scene value the actor
+    /// does not know, or a fixed scene without a usable friction, is no scene.
+    #[test]
+    fn an_evaluation_scene_round_trips_and_an_unknown_or_invalid_one_is_refused() {
+        for scene in [EvaluationScene::Drawn, EvaluationScene::FixedScene { end_effector_friction: 0.9 }] {
+            let mut m = ControlMessage::default();
+            m.set_evaluation_scene(scene);
+            assert_eq!(m.evaluation_scene(), Some(scene));
+        }
+        let unknown = ControlMessage { scene: 7, ..Default::default() };
+        assert_eq!(unknown.evaluation_scene(), None, "scene value 7 is no scene");
+        for friction in [f64::NAN, f64::INFINITY, -0.1] {
+            let m = ControlMessage { scene: SCENE_FIXED, end_effector_friction: friction, ..Default::default() };
+            assert_eq!(m.evaluation_scene(), None, "a fixed scene at μ {friction}");
+        }
     }
 }
