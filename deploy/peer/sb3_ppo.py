@@ -124,6 +124,11 @@ def main():
             f"training.target_confidence_z = {training['target_confidence_z']}: this peer stops on the point "
             "estimate only (a preset with 0, as fast.toml)"
         )
+    if training["stop_fixed_scene_frictions"]:
+        fail(
+            f"training.stop_fixed_scene_frictions = {training['stop_fixed_scene_frictions']}: this peer has no "
+            "check of the report's scene before its stop (a preset with [], as fast.toml)"
+        )
     if args.short:
         args.iterations = 2
         training.update(eval_every_iterations=1, eval_episodes=5, final_eval_episodes=5)

@@ -47,6 +47,10 @@ pub struct Progress<'a> {
     /// The episodes that evaluation asked for (`training.eval_episodes`):
     /// more than it ran when it ended early.
     pub evaluation_episodes: u64,
+    /// The check of the report's scene run after that evaluation, if it
+    /// met the stopping rule and the run has a check
+    /// (`training.stop_fixed_scene_frictions`): the run stops if it passed.
+    pub stop_check: Option<&'a StopCheckRecord>,
     /// `ppo.total_iterations`.
     pub max_iterations: u64,
     /// Wall-clock time since the run started (s).
@@ -156,46 +160,50 @@ pub fn train_distributed(
             }
             evaluation = Some(e);
         }
+        // Only a whole evaluation can reach the target (one that ended early
+        // could not have); with a check of the report's scene, it must pass too.
+        let met = evaluation.is_some_and(|e| is_whole(&e) && rule.is_met(&e));
+        let mut check_record = None;
+        if let Some(check) = stop_check.as_ref().filter(|_| met) {
+            let after = |message: String| TrainError::AfterIteration { iteration: m.iteration, message };
+            let (points, passed) = check.run(source).map_err(|e| after(e.to_string()))?;
+            let record = StopCheckRecord {
+                iteration: m.iteration,
+                env_steps: m.env_steps,
+                wall_s: start.elapsed().as_secs_f64(),
+                policy_version: learner.policy_version,
+                success_rate_bar: training.stop_fixed_scene_success_rate,
+                points,
+                passed,
+            };
+            crate::metrics::append_line(&stop_checks_path, &record).map_err(|e| after(e.to_string()))?;
+            tensorboard.write_stop_check(&record)?;
+            let last = record.points.last().expect("a check runs at least one point");
+            tracing::info!(
+                iteration = m.iteration,
+                passed,
+                points = record.points.len(),
+                of = check.requests().len(),
+                last_scene = ?last.request.scene,
+                last_successes = last.result.successes(),
+                last_episodes = last.result.episodes,
+                "the report's scene checked before the stop"
+            );
+            check_record = Some(record);
+        }
         on_progress(&Progress {
             metrics: m,
             evaluation: evaluation.as_ref(),
             evaluation_episodes: seeds.evaluations.episodes,
+            stop_check: check_record.as_ref(),
             max_iterations: config.ppo.total_iterations,
             wall_s: start.elapsed().as_secs_f64(),
         });
-        // Only a whole evaluation can reach the target (one that ended early
-        // could not have).
-        if evaluation.is_some_and(|e| is_whole(&e) && rule.is_met(&e)) {
-            if let Some(check) = &stop_check {
-                let after = |message: String| TrainError::AfterIteration { iteration: m.iteration, message };
-                let (points, passed) = check.run(source).map_err(|e| after(e.to_string()))?;
-                let record = StopCheckRecord {
-                    iteration: m.iteration,
-                    env_steps: m.env_steps,
-                    wall_s: start.elapsed().as_secs_f64(),
-                    policy_version: learner.policy_version,
-                    success_rate_bar: training.stop_fixed_scene_success_rate,
-                    points,
-                    passed,
-                };
-                crate::metrics::append_line(&stop_checks_path, &record).map_err(|e| after(e.to_string()))?;
-                tensorboard.write_stop_check(&record)?;
-                let last = record.points.last().expect("a check runs at least one point");
-                tracing::info!(
-                    iteration = m.iteration,
-                    passed,
-                    points = record.points.len(),
-                    of = check.requests().len(),
-                    last_scene = ?last.request.scene,
-                    last_successes = last.result.successes(),
-                    last_episodes = last.result.episodes,
-                    "the report's scene checked before the stop"
-                );
-                last_stop_check = Some(record);
-                if !passed {
-                    return Ok(ControlFlow::Continue(()));
-                }
-            }
+        let stops = met && check_record.as_ref().is_none_or(|c| c.passed);
+        if check_record.is_some() {
+            last_stop_check = check_record;
+        }
+        if stops {
             time_to_target_s = Some(start.elapsed().as_secs_f64());
             tracing::info!(
                 iteration = m.iteration,

@@ -261,6 +261,7 @@ fn train_ipc(
                 "policy_lag_mean": m.charts.policy_lag_mean,
                 "policy_lag_max": m.charts.policy_lag_max,
                 "eval": p.evaluation,
+                "stop_check": p.stop_check,
                 "wall_s": p.wall_s,
             })
             .to_string(),
@@ -274,8 +275,9 @@ fn train_ipc(
                         format!("  eval {:.2}", e.success_rate())
                     }
                 });
+                let check = p.stop_check.map_or(String::new(), |c| format!("  {}", c.phrase()));
                 format!(
-                    "iteration {}/{}  env_steps {}  success {}  return {}  samples/s {:.0}  lag {:.1}  {:.0} s{eval}",
+                    "iteration {}/{}  env_steps {}  success {}  return {}  samples/s {:.0}  lag {:.1}  {:.0} s{eval}{check}",
                     m.iteration,
                     p.max_iterations,
                     m.env_steps,

@@ -202,6 +202,14 @@ impl Summary {
                 e.success_rate_lower_bound(1.96)
             ));
         }
+        if let Some(c) = &self.stop_check {
+            let verdict = if c.passed { "passed" } else { "failed" };
+            lines.push(format!(
+                "check of the report's scene after iteration {}: {verdict}, {}",
+                c.iteration,
+                c.phrase()
+            ));
+        }
         if let Some(e) = &self.final_eval {
             lines.push(format!(
                 "final evaluation: {} of {} held-out episodes succeeded ({:.3}; 95 % lower bound {:.3})",

@@ -13,7 +13,7 @@
 //! `DIR/stop_checks.jsonl` ([`StopCheckRecord`]).
 
 use grasp_protocol::config::TrainingConfig;
-use grasp_protocol::evaluation::{EvaluationRequest, EvaluationTotals, StoppingRule};
+use grasp_protocol::evaluation::{EvaluationRequest, EvaluationScene, EvaluationTotals, StoppingRule};
 
 use crate::rollout::{EvaluationStop, RolloutSource, SourceError};
 
@@ -47,6 +47,26 @@ pub struct StopCheckRecord {
     pub points: Vec<StopCheckPoint>,
     /// Whether every point of `training.stop_fixed_scene_frictions` ran and passed: the run stops.
     pub passed: bool,
+}
+
+impl StopCheckRecord {
+    /// One phrase for the progress line: `report's scene 4000 of 4000`
+    /// when it passed, else where it missed, e.g. `report's scene missed
+    /// at μ 0.9 (34 of 35)`.
+    pub fn phrase(&self) -> String {
+        let successes: u64 = self.points.iter().map(|p| p.result.successes()).sum();
+        let episodes: u64 = self.points.iter().map(|p| p.result.episodes).sum();
+        match self.points.iter().find(|p| !p.passed) {
+            None => format!("report's scene {successes} of {episodes}"),
+            Some(p) => {
+                let mu = match p.request.scene {
+                    EvaluationScene::FixedScene { end_effector_friction } => end_effector_friction,
+                    EvaluationScene::Drawn => f64::NAN,
+                };
+                format!("report's scene missed at μ {mu} ({} of {})", p.result.successes(), p.result.episodes)
+            }
+        }
+    }
 }
 
 /// The check of a run of `training`.
@@ -101,7 +121,7 @@ impl StopCheck {
 #[cfg(test)]
 mod tests {
     use grasp_protocol::config::Config;
-    use grasp_protocol::evaluation::{EpisodeOutcome, EvaluationScene};
+    use grasp_protocol::evaluation::EpisodeOutcome;
     use grasp_protocol::policy::PolicySnapshot;
     use grasp_protocol::seeds::SeedSet;
 
@@ -189,6 +209,26 @@ mod tests {
         assert!(!points[1].passed);
         assert_eq!(points[1].result.episodes, 2, "the point ended at its miss");
         assert_eq!(source.asked.len(), 2);
+    }
+
+    #[test]
+    fn the_progress_phrase_says_where_a_check_missed_or_what_it_picked() {
+        let check = StopCheck::of(&robust_training()).expect("frictions are set");
+        let record = |fails| {
+            let mut source = Scripted { fails, episodes_run: 0, asked: Vec::new() };
+            let (points, passed) = check.run(&mut source).unwrap();
+            StopCheckRecord {
+                iteration: 10,
+                env_steps: 0,
+                wall_s: 0.0,
+                policy_version: 10,
+                success_rate_bar: 1.0,
+                points,
+                passed,
+            }
+        };
+        assert_eq!(record(None).phrase(), "report's scene 12 of 12");
+        assert_eq!(record(Some(5)).phrase(), "report's scene missed at μ 0.9 (1 of 2)");
     }
 
     #[test]

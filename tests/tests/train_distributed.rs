@@ -344,22 +344,22 @@ fn one_actor_with_fixed_seeds_gives_the_same_metrics_twice() {
 }
 
 /// A learner and actor 0 train run `name` of `config` to its end in
-/// `dir/run`, which is returned.
-fn train_with_one_actor(dir: &Path, name: &str, config: &Path) -> PathBuf {
+/// `dir/run`; returns it and the learner's JSON progress lines.
+fn train_with_one_actor(dir: &Path, name: &str, config: &Path) -> (PathBuf, Vec<Value>) {
     let run = unique_run_id(name);
     let run_dir = dir.join("run");
     let l = learner(config, &run, &run_dir);
     let a = actor(config, &run, 0);
-    finish("learner", l);
+    let lines = finish("learner", l);
     finish("actor", a);
-    run_dir
+    (run_dir, lines)
 }
 
 /// One actor, fixed seeds, the tiny config with `overrides`: metrics.jsonl
 /// without timings, evaluations.jsonl without wall time, and summary.json.
 fn run_with(dir: &Path, name: &str, overrides: &[(&str, &str)]) -> (Vec<Value>, Vec<Value>, Value) {
     let config = tiny_training_config(dir, overrides);
-    let run_dir = train_with_one_actor(dir, name, &config);
+    let (run_dir, _) = train_with_one_actor(dir, name, &config);
     let read = |file: std::path::PathBuf, drop: &str| -> Vec<Value> {
         std::fs::read_to_string(file)
             .unwrap()
@@ -535,7 +535,7 @@ fn run_with_stop_check(dir: &Path, name: &str, bar: &str) -> (Vec<Value>, Value)
             ("training.eval_part_episodes", "1"),
         ],
     );
-    let run_dir = train_with_one_actor(dir, name, &config);
+    let (run_dir, progress) = train_with_one_actor(dir, name, &config);
     let verify = run_with_watchdog(
         Command::new(binary("learner")).arg("verify-run").arg("--config").arg(&config).arg("--run-dir").arg(&run_dir),
         LIMIT,
@@ -543,7 +543,13 @@ fn run_with_stop_check(dir: &Path, name: &str, bar: &str) -> (Vec<Value>, Value)
     let stdout = String::from_utf8_lossy(&verify.stdout);
     assert!(verify.status.success(), "verify-run: {stdout}\n{}", String::from_utf8_lossy(&verify.stderr));
     let text = std::fs::read_to_string(RunDir::new(&run_dir).stop_checks()).expect("stop_checks.jsonl was written");
-    let checks = text.lines().map(|l| serde_json::from_str(l).expect("a check record")).collect();
+    let checks: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).expect("a check record")).collect();
+    // The progress line of each iteration with a check carries it.
+    let shown: Vec<&Value> = iterations(&progress).into_iter().filter(|l| !l["stop_check"].is_null()).collect();
+    assert_eq!(shown.len(), checks.len(), "{progress:?}");
+    for (line, check) in shown.iter().zip(&checks) {
+        assert_eq!(line["stop_check"], *check);
+    }
     (checks, summary(&run_dir))
 }
 
