@@ -130,9 +130,9 @@ pub fn train_distributed(
                            source: &mut dyn RolloutSource,
                            tensorboard: &mut crate::tensorboard::TensorBoard| {
         let due = training.eval_every_iterations > 0 && m.iteration.is_multiple_of(training.eval_every_iterations);
+        let after = |message: String| TrainError::AfterIteration { iteration: m.iteration, message };
         let mut evaluation = None;
         if due {
-            let after = |message: String| TrainError::AfterIteration { iteration: m.iteration, message };
             let e = source.evaluate(&seeds.evaluations, stop_during_training).map_err(|e| after(e.to_string()))?;
             let e = e.ok_or_else(|| after("the source cannot evaluate".into()))?;
             if !is_whole(&e) {
@@ -165,7 +165,6 @@ pub fn train_distributed(
         let met = evaluation.is_some_and(|e| is_whole(&e) && rule.is_met(&e));
         let mut check_record = None;
         if let Some(check) = stop_check.as_ref().filter(|_| met) {
-            let after = |message: String| TrainError::AfterIteration { iteration: m.iteration, message };
             let (points, passed) = check.run(source).map_err(|e| after(e.to_string()))?;
             let record = StopCheckRecord {
                 iteration: m.iteration,
