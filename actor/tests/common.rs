@@ -22,6 +22,11 @@ pub fn fast_config() -> Config {
     Config::load(&repo().join("assets/config/fast.toml")).expect("fast.toml loads")
 }
 
+/// `assets/config/robust.toml`, loaded.
+pub fn robust_config() -> Config {
+    Config::load(&repo().join("assets/config/robust.toml")).expect("robust.toml loads")
+}
+
 /// The arm with the presets' collar (`assets/urdf/ur10.urdf` + `collar_58mm.urdf`).
 pub fn robot() -> grasp_actor::robot::RobotDescription {
     let urdf = repo().join("assets/urdf");

@@ -3,7 +3,10 @@
 
 mod common;
 
-use grasp_actor::env::{assess, horizontal_potential, table1_reward, CuboidStatus, Verdict};
+use grasp_actor::control::Action;
+use grasp_actor::env::{
+    action_change_penalty, assess, horizontal_potential, table1_reward, CuboidStatus, Environment, Verdict,
+};
 use grasp_actor::scene::{BodyState, ContactFlags};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
@@ -175,4 +178,55 @@ fn a_cuboid_knocked_flat_collects_no_horizontal_potential() {
     let held_flat =
         CuboidStatus { on_end_effector: true, tilt_from_horizontal_deg: 0.0, touching_desk: false, ..status() };
     assert_eq!(phi(&held_flat), 0.0);
+}
+
+/// The action-change term, by hand: each entry's change over its limit
+/// (robust.toml: 0.3 m/s and 3 rad/s), squared, summed, times the penalty.
+#[test]
+fn the_action_change_penalty_is_the_squared_change_over_the_limits() {
+    let config = common::robust_config();
+    let mut reward = config.reward.clone();
+    assert_eq!((config.control.max_tool_speed_y_m_s, config.control.max_angular_speed_rad_s), (0.3, 3.0));
+    let rest = Action::default();
+    let full = Action { v_y_m_s: 0.3, omega_rad_s: -3.0 };
+    assert_eq!(action_change_penalty(&full, &rest, &config.control, &reward), 0.0, "off in robust.toml");
+    reward.action_change_penalty = 20.0;
+    let cost = |a: &Action, b: &Action| action_change_penalty(a, b, &config.control, &reward);
+    assert!((cost(&full, &rest) - -40.0).abs() < 1e-9, "full speed and turn from rest: {}", cost(&full, &rest));
+    assert_eq!(cost(&full, &full), 0.0, "a held action costs nothing");
+    // A reversal of half the turn range each way: (3 / 3)^2 = 1, v_y (0.15 / 0.3)^2 = 0.25.
+    let one_way = Action { v_y_m_s: 0.1, omega_rad_s: 1.5 };
+    let back = Action { v_y_m_s: -0.05, omega_rad_s: -1.5 };
+    assert!((cost(&back, &one_way) - -25.0).abs() < 1e-9, "{}", cost(&back, &one_way));
+}
+
+/// In whole episodes the term is what the reward gains or loses against
+/// the same episode without it, step by step, and every episode starts from
+/// rest: a reset forgets the last episode's action.
+#[test]
+fn the_action_change_penalty_adds_its_term_to_each_step_and_restarts_from_rest() {
+    let config = common::robust_config();
+    let mut with_penalty = config.clone();
+    with_penalty.reward.action_change_penalty = 20.0;
+    let mut plain = Environment::new(&config).unwrap();
+    let mut damped = Environment::new(&with_penalty).unwrap();
+    let actions = [[0.3, -3.0], [0.3, -3.0], [0.0, -1.0], [0.2, 1.0]];
+    for seed in [7, 8] {
+        plain.reset(seed);
+        damped.reset(seed);
+        let mut previous = Action::default();
+        for raw in actions {
+            let a = plain.step(raw);
+            let b = damped.step(raw);
+            assert_eq!(a.info.action, b.info.action, "the term changes no physics");
+            let expected = action_change_penalty(&a.info.action, &previous, &config.control, &with_penalty.reward);
+            assert!(
+                (b.reward - a.reward - expected).abs() < 1e-9,
+                "seed {seed}: {} - {} != {expected}",
+                b.reward,
+                a.reward
+            );
+            previous = a.info.action;
+        }
+    }
 }

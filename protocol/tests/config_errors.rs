@@ -248,6 +248,14 @@ fn an_out_of_range_solver_count_is_named() {
 }
 
 #[test]
+fn a_negative_action_change_penalty_is_named() {
+    each_edit_is_refused_naming_its_key(
+        &[("action_change_penalty = 0.0", "action_change_penalty = -1.0", "reward.action_change_penalty")],
+        "must be in [0, 1000000]",
+    );
+}
+
+#[test]
 fn an_out_of_range_contact_softness_is_named() {
     each_edit_is_refused_naming_its_key(
         &[

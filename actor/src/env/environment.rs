@@ -11,7 +11,7 @@ use super::history::{repeat_previous, repeated_entries};
 use super::noise::ObservationNoise;
 use super::observation::{observe, ObservationInputs};
 use super::peaks::{JointPeaks, PeakWatch};
-use super::reward::{horizontal_potential, table1_reward, Verdict};
+use super::reward::{action_change_penalty, horizontal_potential, table1_reward, Verdict};
 use super::task::{assess, CuboidStatus};
 use crate::control::{Action, ActionDelay, JointSpeedRamp, PlannedPath, ResolvedRateController};
 use crate::robot::{solve_ik, DescriptionError, IkError, IkSettings, Kinematics, RobotDescription, NUM_JOINTS};
@@ -70,7 +70,9 @@ pub struct StepInfo {
 /// The result of one control step.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct StepOutcome {
-    /// The reward of the step: Table 1, plus the shaping term when `reward.horizontal_potential` > 0.
+    /// The reward of the step: Table 1, plus the shaping term when
+    /// `reward.horizontal_potential` > 0 and the action-change term when
+    /// `reward.action_change_penalty` > 0.
     pub reward: f64,
     /// The episode ended in a terminal state (success, fall, blow-up).
     pub terminal: bool,
@@ -107,6 +109,8 @@ pub struct Environment {
     stable_for_s: f64,
     /// The shaping potential Φ of the current state (see [`horizontal_potential`]).
     potential: f64,
+    /// The last step's clipped action, zero at an episode's start (see [`action_change_penalty`]).
+    previous_action: Action,
     observation: [f32; MAX_OBSERVATION_DIM],
     /// The observation's entries of the previous step, as (entry, base)
     /// indices (`robust_history`; empty for the other presets).
@@ -186,6 +190,7 @@ impl Environment {
             start_s_m: start_y,
             stable_for_s: 0.0,
             potential: 0.0,
+            previous_action: Action::default(),
             observation: [0.0; MAX_OBSERVATION_DIM],
             repeated: repeated_entries(config.observation.preset),
             servo: ServoGains {
@@ -315,8 +320,10 @@ impl Environment {
         }
         let (table1, verdict) = table1_reward(&status, self.z0_m, self.stable_for_s, &self.reward);
         let potential = horizontal_potential(&status, &self.reward);
-        let reward = table1 + potential - self.potential;
+        let change = action_change_penalty(&action, &self.previous_action, &self.config.control, &self.reward);
+        let reward = table1 + potential - self.potential + change;
         self.potential = potential;
+        self.previous_action = action;
         self.update_observation(&moment, Follows::Step);
         let (terminal, end) = match verdict {
             Verdict::Fell => (true, Some(EpisodeEnd::Fell)),

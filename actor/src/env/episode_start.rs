@@ -7,7 +7,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{Environment, Follows};
-use crate::control::{ActionDelay, JointSpeedRamp};
+use crate::control::{Action, ActionDelay, JointSpeedRamp};
 use crate::env::draw::{draw, start_pose};
 use crate::env::noise::ObservationNoise;
 use crate::env::reward::horizontal_potential;
@@ -76,6 +76,7 @@ impl Environment {
         self.peaks.reset();
         self.noise = ObservationNoise::new(d.observation_noise_std, seed);
         self.stable_for_s = 0.0;
+        self.previous_action = Action::default();
         self.z0_m = cuboid.translation.z;
         let moment = self.read_moment();
         self.potential = horizontal_potential(&self.assess(&moment), &self.reward);

@@ -12,11 +12,14 @@
 //! [`horizontal_potential`] on top of Table 1 (`reward.horizontal_potential`,
 //! a potential difference that also penalises tilt every step: not
 //! policy-invariant), and `reward.shaping_while_horizontal`, which pays the
-//! on-end-effector terms while the cuboid is horizontal too.
+//! on-end-effector terms while the cuboid is horizontal too. A third, off
+//! in every preset: [`action_change_penalty`] (`reward.action_change_penalty`),
+//! a cost on how much the action changes from one step to the next.
 
-use grasp_protocol::config::RewardConfig;
+use grasp_protocol::config::{ControlConfig, RewardConfig};
 
 use super::task::CuboidStatus;
+use crate::control::Action;
 
 /// What a step's outcome means for the episode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -75,4 +78,24 @@ pub fn horizontal_potential(status: &CuboidStatus, reward: &RewardConfig) -> f64
         return -reward.horizontal_potential;
     }
     -reward.horizontal_potential * status.tilt_from_horizontal_deg / 90.0
+}
+
+/// The action-change term of one step (reward units, ≤ 0):
+/// −`reward.action_change_penalty` · (((v_y − v_y,prev) / `control.max_tool_speed_y_m_s`)²
+/// + ((ω − ω_prev) / `control.max_angular_speed_rad_s`)²), with `action` and
+/// `previous` clipped actions (`previous` is zero at an episode's start).
+/// A damping term: a policy that chases a rocking cuboid's tilt, turning
+/// one way and back step after step, pays for every reversal.
+pub fn action_change_penalty(
+    action: &Action,
+    previous: &Action,
+    control: &ControlConfig,
+    reward: &RewardConfig,
+) -> f64 {
+    if reward.action_change_penalty == 0.0 {
+        return 0.0;
+    }
+    let dv = (action.v_y_m_s - previous.v_y_m_s) / control.max_tool_speed_y_m_s;
+    let dw = (action.omega_rad_s - previous.omega_rad_s) / control.max_angular_speed_rad_s;
+    -reward.action_change_penalty * (dv * dv + dw * dw)
 }

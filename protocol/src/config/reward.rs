@@ -56,6 +56,13 @@ pub struct RewardConfig {
     /// is held horizontal too, not only while it is not, so that lying
     /// horizontal during the stable hold costs nothing. Table 1: false.
     pub shaping_while_horizontal: bool,
+    /// Not in Table 1: each step adds −this · Σ ((a − a_prev) / limit)² over
+    /// the action's two entries (v_y over `control.max_tool_speed_y_m_s`, ω
+    /// over `control.max_angular_speed_rad_s`), a_prev the previous step's
+    /// clipped action, 0 at an episode's start (the arm starts at rest). A
+    /// full-range turn from rest costs this once; a policy that reverses its
+    /// turn every step pays up to 4 · this a step. Reward units; 0 is none.
+    pub action_change_penalty: f64,
 }
 
 impl Validate for RewardConfig {
@@ -82,6 +89,7 @@ impl Validate for RewardConfig {
         positive(p, "stable_max_relative_angular_speed_rad_s", self.stable_max_relative_angular_speed_rad_s)?;
         in_range(p, "stable_hold_s", self.stable_hold_s, 0.0, 60.0)?;
         in_range(p, "horizontal_potential", self.horizontal_potential, 0.0, 1e6)?;
+        in_range(p, "action_change_penalty", self.action_change_penalty, 0.0, 1e6)?;
         Ok(())
     }
 }
