@@ -218,7 +218,7 @@ fn the_action_change_penalty_adds_its_term_to_each_step_and_restarts_from_rest()
         for raw in actions {
             let a = plain.step(raw);
             let b = damped.step(raw);
-            assert_eq!(a.info.action, b.info.action, "the term changes no physics");
+            assert_eq!(a.info.action, b.info.action, "both clip the same action");
             let expected = action_change_penalty(&a.info.action, &previous, &config.control, &with_penalty.reward);
             assert!(
                 (b.reward - a.reward - expected).abs() < 1e-9,
