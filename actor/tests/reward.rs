@@ -8,6 +8,7 @@ use grasp_actor::env::{
     action_change_penalty, assess, horizontal_potential, table1_reward, CuboidStatus, Environment, Verdict,
 };
 use grasp_actor::scene::{BodyState, ContactFlags};
+use grasp_protocol::config::ActionChangeScope;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 fn status() -> CuboidStatus {
@@ -189,15 +190,27 @@ fn the_action_change_penalty_is_the_squared_change_over_the_limits() {
     assert_eq!((config.control.max_tool_speed_y_m_s, config.control.max_angular_speed_rad_s), (0.3, 3.0));
     let rest = Action::default();
     let full = Action { v_y_m_s: 0.3, omega_rad_s: -3.0 };
-    assert_eq!(action_change_penalty(&full, &rest, &config.control, &reward), 0.0, "off in robust.toml");
+    assert_eq!(action_change_penalty(&full, &rest, true, &config.control, &reward), 0.0, "off in robust.toml");
     reward.action_change_penalty = 20.0;
-    let cost = |a: &Action, b: &Action| action_change_penalty(a, b, &config.control, &reward);
+    let cost = |a: &Action, b: &Action| action_change_penalty(a, b, true, &config.control, &reward);
     assert!((cost(&full, &rest) - -40.0).abs() < 1e-9, "full speed and turn from rest: {}", cost(&full, &rest));
     assert_eq!(cost(&full, &full), 0.0, "a held action costs nothing");
     // A reversal of half the turn range each way: (3 / 3)^2 = 1, v_y (0.15 / 0.3)^2 = 0.25.
     let one_way = Action { v_y_m_s: 0.1, omega_rad_s: 1.5 };
     let back = Action { v_y_m_s: -0.05, omega_rad_s: -1.5 };
     assert!((cost(&back, &one_way) - -25.0).abs() < 1e-9, "{}", cost(&back, &one_way));
+    assert_eq!(reward.action_change_penalty_scope, ActionChangeScope::EveryStep, "robust.toml's scope");
+    assert_eq!(
+        action_change_penalty(&full, &rest, false, &config.control, &reward),
+        -40.0,
+        "every_step pays whether the cuboid is carried or not"
+    );
+    reward.action_change_penalty_scope = ActionChangeScope::WhileCarried;
+    assert_eq!(
+        action_change_penalty(&full, &rest, false, &config.control, &reward),
+        0.0,
+        "while_carried pays nothing while the cuboid is not carried"
+    );
 }
 
 /// In whole episodes the term is what the reward gains or loses against
@@ -219,7 +232,8 @@ fn the_action_change_penalty_adds_its_term_to_each_step_and_restarts_from_rest()
             let a = plain.step(raw);
             let b = damped.step(raw);
             assert_eq!(a.info.action, b.info.action, "both clip the same action");
-            let expected = action_change_penalty(&a.info.action, &previous, &config.control, &with_penalty.reward);
+            let expected =
+                action_change_penalty(&a.info.action, &previous, true, &config.control, &with_penalty.reward);
             assert!(
                 (b.reward - a.reward - expected).abs() < 1e-9,
                 "seed {seed}: {} - {} != {expected}",
@@ -229,4 +243,59 @@ fn the_action_change_penalty_adds_its_term_to_each_step_and_restarts_from_rest()
             previous = a.info.action;
         }
     }
+}
+
+/// With `reward.action_change_penalty_scope = "while_carried"` the term is
+/// paid only on steps whose action was chosen with the cuboid on the end
+/// effector (the previous step's status: not on the step that lifts it),
+/// and there it is the every-step term. The scripted turn lifts the
+/// cuboid; from the step after the lift on, small reversals wiggle it in
+/// the collar, the first of them chosen with the cuboid still on the desk.
+#[test]
+fn the_while_carried_penalty_is_paid_only_on_steps_chosen_with_the_cuboid_carried() {
+    let config = common::fast_config();
+    let with_scope = |scope| {
+        let mut c = config.clone();
+        c.reward.action_change_penalty = 20.0;
+        c.reward.action_change_penalty_scope = scope;
+        Environment::new(&c).unwrap()
+    };
+    let mut plain = Environment::new(&config).unwrap();
+    plain.reset(3);
+    let lift = (0..24)
+        .find(|&step| plain.step(common::turn_then_hold(step)).info.status.on_end_effector)
+        .expect("the scripted turn lifts the cuboid");
+    let action = |step: usize| match step {
+        _ if step <= lift => common::turn_then_hold(step),
+        _ if step % 2 == 0 => [0.05, 0.5],
+        _ => [0.0, -0.5],
+    };
+    let mut every = with_scope(ActionChangeScope::EveryStep);
+    let mut carried = with_scope(ActionChangeScope::WhileCarried);
+    let (mut paid_carried, mut free_not_carried) = (0, 0);
+    plain.reset(3);
+    every.reset(3);
+    carried.reset(3);
+    let mut was_carried = false;
+    for step in 0..lift + 12 {
+        let a = plain.step(action(step));
+        let b = every.step(action(step));
+        let c = carried.step(action(step));
+        assert_eq!(a.info.status, c.info.status, "step {step}: the scope changes no physics");
+        let every_term = b.reward - a.reward;
+        let carried_term = c.reward - a.reward;
+        if was_carried {
+            assert!((carried_term - every_term).abs() < 1e-9, "step {step}: {carried_term} != {every_term}");
+            paid_carried += usize::from(carried_term < 0.0);
+        } else {
+            assert!(carried_term.abs() < 1e-9, "step {step}: paid {carried_term} with the cuboid not carried");
+            free_not_carried += usize::from(every_term < 0.0);
+        }
+        was_carried = a.info.status.on_end_effector;
+        if a.end.is_some() {
+            break;
+        }
+    }
+    assert!(paid_carried > 0, "no step was paid while the cuboid was carried");
+    assert!(free_not_carried > 1, "the start and the step that lifts it: {free_not_carried} free step(s)");
 }

@@ -127,6 +127,17 @@ fn an_unknown_arm_model_is_named_with_the_two_choices() {
 }
 
 #[test]
+fn an_unknown_action_change_scope_is_named_with_the_two_choices() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = report_text()
+        .replace("action_change_penalty_scope = \"every_step\"", "action_change_penalty_scope = \"sometimes\"");
+    assert_ne!(text, report_text(), "report.toml sets the scope");
+    let message = load_variant(dir.path(), &text).unwrap_err().to_string();
+    assert!(message.contains("reward.action_change_penalty_scope") && message.contains("sometimes"), "{message}");
+    assert!(message.contains("every_step") && message.contains("while_carried"), "{message}");
+}
+
+#[test]
 fn a_missing_file_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("nowhere.toml");

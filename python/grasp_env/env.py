@@ -39,7 +39,8 @@ class GraspEnv(gymnasium.Env):
     Reward: the report's Table 1 as ``[reward]`` sets it (every step, a fall,
     height gained, on the end effector, +success), plus the preset's shaping
     toward horizontal when ``reward.horizontal_potential`` > 0 and the cost of
-    the action's change when ``reward.action_change_penalty`` > 0: the same
+    the action's change when ``reward.action_change_penalty`` > 0 (every step
+    or only while the cuboid is carried, ``reward.action_change_penalty_scope``): the same
     reward the actors send the learner, before any normalisation.
 
     ``terminated``: success (held horizontal and still for

@@ -111,6 +111,9 @@ pub struct Environment {
     potential: f64,
     /// The last step's clipped action, zero at an episode's start (see [`action_change_penalty`]).
     previous_action: Action,
+    /// Whether the cuboid was on the end effector after the last step (the
+    /// state the next action is chosen from), false at an episode's start.
+    carried: bool,
     observation: [f32; MAX_OBSERVATION_DIM],
     /// The observation's entries of the previous step, as (entry, base)
     /// indices (`robust_history`; empty for the other presets).
@@ -191,6 +194,7 @@ impl Environment {
             stable_for_s: 0.0,
             potential: 0.0,
             previous_action: Action::default(),
+            carried: false,
             observation: [0.0; MAX_OBSERVATION_DIM],
             repeated: repeated_entries(config.observation.preset),
             servo: ServoGains {
@@ -320,10 +324,12 @@ impl Environment {
         }
         let (table1, verdict) = table1_reward(&status, self.z0_m, self.stable_for_s, &self.reward);
         let potential = horizontal_potential(&status, &self.reward);
-        let change = action_change_penalty(&action, &self.previous_action, &self.config.control, &self.reward);
+        let change =
+            action_change_penalty(&action, &self.previous_action, self.carried, &self.config.control, &self.reward);
         let reward = table1 + potential - self.potential + change;
         self.potential = potential;
         self.previous_action = action;
+        self.carried = status.on_end_effector;
         self.update_observation(&moment, Follows::Step);
         let (terminal, end) = match verdict {
             Verdict::Fell => (true, Some(EpisodeEnd::Fell)),

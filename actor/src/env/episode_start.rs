@@ -79,7 +79,9 @@ impl Environment {
         self.previous_action = Action::default();
         self.z0_m = cuboid.translation.z;
         let moment = self.read_moment();
-        self.potential = horizontal_potential(&self.assess(&moment), &self.reward);
+        let status = self.assess(&moment);
+        self.potential = horizontal_potential(&status, &self.reward);
+        self.carried = status.on_end_effector;
         self.start_s_m = self.drawn.path.s_of(&moment.tool_point);
         self.update_observation(&moment, Follows::Reset);
         self.observation()

@@ -14,9 +14,11 @@
 //! policy-invariant), and `reward.shaping_while_horizontal`, which pays the
 //! on-end-effector terms while the cuboid is horizontal too. A third, off
 //! in every preset: [`action_change_penalty`] (`reward.action_change_penalty`),
-//! a cost on how much the action changes from one step to the next.
+//! a cost on how much the action changes from one step to the next, paid
+//! every step or only while the cuboid is carried
+//! (`reward.action_change_penalty_scope`).
 
-use grasp_protocol::config::{ControlConfig, RewardConfig};
+use grasp_protocol::config::{ActionChangeScope, ControlConfig, RewardConfig};
 
 use super::task::CuboidStatus;
 use crate::control::Action;
@@ -86,13 +88,21 @@ pub fn horizontal_potential(status: &CuboidStatus, reward: &RewardConfig) -> f64
 /// `previous` clipped actions (`previous` is zero at an episode's start).
 /// A damping term: a policy that chases a rocking cuboid's tilt, turning
 /// one way and back step after step, pays for every reversal.
+///
+/// `carried_when_chosen` is whether the cuboid was on the end effector in
+/// the state `action` was chosen from; with `reward.action_change_penalty_scope`
+/// = `while_carried` the term is 0 on every other step.
 pub fn action_change_penalty(
     action: &Action,
     previous: &Action,
+    carried_when_chosen: bool,
     control: &ControlConfig,
     reward: &RewardConfig,
 ) -> f64 {
     if reward.action_change_penalty == 0.0 {
+        return 0.0;
+    }
+    if reward.action_change_penalty_scope == ActionChangeScope::WhileCarried && !carried_when_chosen {
         return 0.0;
     }
     let dv = (action.v_y_m_s - previous.v_y_m_s) / control.max_tool_speed_y_m_s;

@@ -45,7 +45,7 @@ pub use ppo::{
 };
 pub use randomisation::{PathDirections, RandomisationConfig};
 pub use render::RenderConfig;
-pub use reward::RewardConfig;
+pub use reward::{ActionChangeScope, RewardConfig};
 pub use scene::SceneConfig;
 pub use scripted::ScriptedConfig;
 pub use training::TrainingConfig;

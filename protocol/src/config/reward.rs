@@ -63,6 +63,24 @@ pub struct RewardConfig {
     /// full-range turn from rest costs this once; a policy that reverses its
     /// turn every step pays up to 4 · this a step. Reward units; 0 is none.
     pub action_change_penalty: f64,
+    /// When `action_change_penalty` is paid: every step, or only while the
+    /// cuboid is carried (the step's action was chosen with the cuboid on
+    /// the end effector, off the desk), so that the approach and the turn
+    /// that lifts it stay free.
+    pub action_change_penalty_scope: ActionChangeScope,
+}
+
+/// When the action-change penalty (`reward.action_change_penalty`) is paid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionChangeScope {
+    /// Every control step, from the episode's first.
+    EveryStep,
+    /// Only on a step whose action was chosen while the cuboid was on the
+    /// end effector (touching it, off the desk, near the tool point: the
+    /// status the observation was made from). The action a step compares
+    /// with is still the previous step's, carried or not.
+    WhileCarried,
 }
 
 impl Validate for RewardConfig {
