@@ -12,10 +12,11 @@ fn preset(name: &str) -> Config {
 
 /// robust_rtde.toml is robust.toml with the robot's control loop drawn
 /// (the delay, the observation noise, speedj's acceleration bound), and
-/// nothing else but the observation preset: `robust`, which its committed
-/// policy was trained on, where robust.toml has since observed the arm's
-/// motion and the hold timer with the path's direction mirrored out
-/// (`robust_mirrored`).
+/// nothing else but what its committed policy was trained with and
+/// robust.toml has since changed: the observation preset `robust`, where
+/// robust.toml observes the arm's motion and the hold timer with the path's
+/// direction mirrored out (`robust_mirrored`), and no training episodes at
+/// the nominal scene, where robust.toml trains a quarter of them there.
 #[test]
 fn robust_rtde_is_robust_with_the_control_loop_drawn_and_nothing_else() {
     let robust = preset("robust.toml");
@@ -35,5 +36,8 @@ fn robust_rtde_is_robust_with_the_control_loop_drawn_and_nothing_else() {
     assert_eq!(rtde.observation.preset, ObservationPreset::Robust, "robust_rtde.toml's policy observes `robust`");
     assert_eq!(robust.observation.preset, ObservationPreset::RobustMirrored);
     rtde.observation.preset = robust.observation.preset;
+    assert_eq!(r.training_nominal_scene_share, 0.0, "robust_rtde.toml's policy trained without the nominal share");
+    assert_eq!(base.training_nominal_scene_share, 0.25);
+    r.training_nominal_scene_share = base.training_nominal_scene_share;
     assert_eq!(rtde, robust, "robust_rtde.toml differs from robust.toml beyond the control loop's ranges");
 }
