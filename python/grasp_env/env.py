@@ -40,8 +40,9 @@ class GraspEnv(gymnasium.Env):
     height gained, on the end effector, +success), plus the preset's shaping
     toward horizontal when ``reward.horizontal_potential`` > 0 and the cost of
     the action's change when ``reward.action_change_penalty`` > 0 (every step
-    or only while the cuboid is carried, ``reward.action_change_penalty_scope``): the same
-    reward the actors send the learner, before any normalisation.
+    or only while the cuboid is carried, as
+    ``reward.action_change_penalty_scope`` says): the same reward the actors
+    send the learner, before any normalisation.
 
     ``terminated``: success (held horizontal and still for
     ``reward.stable_hold_s``), a fall, or a physics blow-up. ``truncated``: the

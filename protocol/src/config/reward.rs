@@ -56,7 +56,8 @@ pub struct RewardConfig {
     /// is held horizontal too, not only while it is not, so that lying
     /// horizontal during the stable hold costs nothing. Table 1: false.
     pub shaping_while_horizontal: bool,
-    /// Not in Table 1: each step adds −this · Σ ((a − a_prev) / limit)² over
+    /// Not in Table 1: each step (each carried one, as
+    /// `action_change_penalty_scope` says) adds −this · Σ ((a − a_prev) / limit)² over
     /// the action's two entries (v_y over `control.max_tool_speed_y_m_s`, ω
     /// over `control.max_angular_speed_rad_s`), a_prev the previous step's
     /// clipped action, 0 at an episode's start (the arm starts at rest). A
